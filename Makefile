@@ -1,0 +1,28 @@
+# The two commands of the README: `make demo` (the main job) and `make test`.
+# Both set everything up first (scripts/bootstrap.sh, idempotent).
+SHELL := /bin/bash
+VENV := .venv
+BIN := $(VENV)/bin
+
+# DDS discovery stays on loopback unless the caller chose a range.
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+
+.PHONY: setup demo test bench bench-smoke lock clean
+
+setup:
+	@scripts/bootstrap.sh
+
+demo: setup
+	@$(BIN)/twokpi-demo
+
+test: setup
+	@$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+bench: setup
+	@$(BIN)/python bench/run_all.py
+
+lock:
+	@scripts/lock.sh
+
+clean:
+	rm -rf $(VENV) build

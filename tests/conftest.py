@@ -1,0 +1,34 @@
+"""Test-wide set-up: DDS on loopback, a ROS domain of this run's own, rclpy fixtures.
+
+The environment is fixed here, at import, before any test module imports rclpy, and
+child processes started by tests inherit it.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+sys.path.insert(0, str(Path(__file__).parent / "support"))
+
+from domain import claim_domain_id  # noqa: E402
+
+_DOMAIN_LOCK = claim_domain_id()
+os.environ["ROS_DOMAIN_ID"] = str(_DOMAIN_LOCK.domain_id)
+
+import pytest  # noqa: E402
+
+from rosfixtures import ros_context, executor  # noqa: E402,F401
+
+
+def pytest_report_header(config):
+    return f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST"
+
+
+@pytest.fixture
+def ros_env() -> dict[str, str]:
+    """The environment for a child ROS process of this test run."""
+    return dict(os.environ)
