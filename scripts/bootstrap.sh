@@ -69,7 +69,9 @@ if ! fresh python-packages "$s"; then
   say "installing the workspace's Python packages (editable)"
   args=()
   for p in "${pkgs[@]}"; do args+=(-e "$p"); done
-  quiet_pip install --quiet --no-deps --no-build-isolation "${args[@]}"
+  # compat mode: a .pth with each source folder, so new modules need no reinstall.
+  quiet_pip install --quiet --no-deps --no-build-isolation \
+    --config-settings editable_mode=compat "${args[@]}"
   mark python-packages "$s"
 fi
 say "ready: $venv"

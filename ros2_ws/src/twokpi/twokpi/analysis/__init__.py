@@ -1,0 +1,1 @@
+"""Judging runs from their data: phases of a manoeuvre and the success criteria."""

@@ -1,0 +1,69 @@
+"""twokpi-record: record ROS topics into a rosbag2-compatible MCAP bag.
+
+    twokpi-record [TOPIC ...] [--name NAME] [--root DIR] [--exclude REGEX]
+                  [--chunk-size BYTES] [--use-sim-time] [--ros-args ...]
+
+Without topics, records every topic of the graph (re-checked every half second).
+Ctrl-C or SIGTERM finishes the bag cleanly and prints the per-topic counts.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from twokpi.bag.errors import BagError
+from twokpi.bag.mcap_writer import DEFAULT_CHUNK_SIZE
+from twokpi.cli.bag_common import OneLineParser, fail, print_counts
+
+PROG = "twokpi-record"
+
+
+def _parser() -> OneLineParser:
+    p = OneLineParser(prog=PROG, description=(
+        "Record topics to <root>/<name>/<name>_0.mcap plus metadata.yaml, readable by "
+        "ros2 bag, Foxglove, rosbags and mcap. Messages are stored as received (CDR) with "
+        "the node clock's receive time as log time (sim time with --use-sim-time)."))
+    p.add_argument("topics", nargs="*", metavar="TOPIC",
+                   help="topics to record (default: every topic that has a publisher)")
+    p.add_argument("--name", default="", help="bag name (default: twokpi_<date>-<time>)")
+    p.add_argument("--root", default="bags", help="folder holding the bags (default: bags)")
+    p.add_argument("--exclude", default="", metavar="REGEX",
+                   help="when recording everything, skip topics matching this regex")
+    p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, metavar="BYTES",
+                   help=f"uncompressed MCAP chunk size (default {DEFAULT_CHUNK_SIZE})")
+    p.add_argument("--use-sim-time", action="store_true",
+                   help="stamp messages with /clock time (sets use_sim_time)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv if argv is None else argv
+    # rclpy is imported here, after twokpi.cli has set the DDS defaults.
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.parameter import Parameter
+    from rclpy.utilities import remove_ros_args
+
+    from twokpi.nodes.recorder import Recorder
+
+    args = _parser().parse_args(remove_ros_args(argv)[1:])
+    rclpy.init(args=argv)
+    try:
+        overrides = [Parameter("use_sim_time", value=True)] if args.use_sim_time else []
+        recorder = Recorder(name=args.name, output_root=args.root, topics=args.topics,
+                            exclude=args.exclude, chunk_size=args.chunk_size,
+                            parameter_overrides=overrides)
+    except BagError as exc:
+        rclpy.try_shutdown()
+        return fail(PROG, exc)
+    try:
+        rclpy.spin(recorder)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass  # Ctrl-C / SIGTERM: rclpy has shut the context down; finish the bag below.
+    finally:
+        counts = recorder.close()
+        print(f"{PROG}: wrote {recorder.bag_dir}")
+        print_counts(counts)
+        recorder.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,72 @@
+"""twokpi-replay: play a bag back onto the ROS graph, with /clock.
+
+    twokpi-replay BAG [--rate R] [--topics T ...] [--loop] [--clock | --no-clock]
+                      [--clock-period S] [--wait S] [--ros-args ...]
+
+Publishes the recorded bytes with the recorded types and QoS, paced by the log times.
+/clock is generated from the log times unless the bag recorded its own (then that one
+is replayed). Ctrl-C stops cleanly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from twokpi.bag.errors import BagError
+from twokpi.bag.playback import Progress
+from twokpi.cli.bag_common import OneLineParser, fail
+
+PROG = "twokpi-replay"
+
+
+def _parser() -> OneLineParser:
+    p = OneLineParser(prog=PROG, description="Play a rosbag2 MCAP bag onto the ROS graph.")
+    p.add_argument("bag", help="bag folder (or .mcap file)")
+    p.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
+    p.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
+    p.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
+    p.add_argument("--clock", action=argparse.BooleanOptionalAction, default=True,
+                   help="publish /clock (default: yes; --no-clock also drops a recorded /clock)")
+    p.add_argument("--clock-period", type=float, default=0.004, metavar="S",
+                   help="bag time between generated /clock ticks (default 0.004 s)")
+    p.add_argument("--wait", type=float, default=1.0, metavar="S",
+                   help="wait up to S seconds for subscribers before starting (default 1)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv if argv is None else argv
+    import rclpy
+    from rclpy.utilities import remove_ros_args
+
+    from twokpi.nodes.replay import Replay
+
+    args = _parser().parse_args(remove_ros_args(argv)[1:])
+    if args.clock_period <= 0:
+        return fail(PROG, f"--clock-period must be positive, got {args.clock_period}")
+    rclpy.init(args=argv)
+    try:
+        replay = Replay(args.bag, rate=args.rate, topics=args.topics, clock=args.clock,
+                        clock_period=args.clock_period, loop=args.loop)
+    except BagError as exc:
+        rclpy.try_shutdown()
+        return fail(PROG, exc)
+    try:
+        # Give subscribers a moment to match, so the first messages are not lost.
+        deadline = time.monotonic() + args.wait
+        while not replay.all_matched() and time.monotonic() < deadline and rclpy.ok():
+            time.sleep(0.01)
+        progress = Progress(replay.start_ns, replay.end_ns)
+        try:
+            replay.play(progress)
+        except KeyboardInterrupt:
+            pass
+        progress.finish(replay.last_time_ns, replay.published)
+    except BagError as exc:
+        return fail(PROG, exc)
+    finally:
+        replay.destroy_node()
+        rclpy.try_shutdown()
+    return 0

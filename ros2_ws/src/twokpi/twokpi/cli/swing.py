@@ -1,0 +1,94 @@
+"""twokpi-swing: trigger a manoeuvre on the running graph and report how it went."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+from twokpi.nodes.swing_client import SwingClient
+
+MANEUVERS = ("swing_up", "swing_down", "up_hold_down", "hold_down", "hold_up")
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(
+        prog="twokpi-swing",
+        description="Call the planner's /plan service to start a manoeuvre, follow it on "
+                    "/pendulum_state and print the outcome: final pendulum angle, max "
+                    "|H − H^r| per phase, max joint torques. Exit code 0 if the pendulum "
+                    "was held upright (and brought back down, if asked), 1 if not, 2 if "
+                    "the request was refused or the graph is not running.")
+    parser.add_argument("maneuver", choices=MANEUVERS)
+    parser.add_argument("--radius", type=float, default=0.0,
+                        help="radius of the circle of H (m); default l_H")
+    parser.add_argument("--hold-time", type=float, default=3.0,
+                        help="time upright in up_hold_down, or held in hold_* (s; default 3)")
+    parser.add_argument("--start-delay", type=float, default=0.0,
+                        help="sim seconds before the start (default: the planner's)")
+    parser.add_argument("--settle", type=float, default=1.0,
+                        help="sim seconds watched after the end (default 1)")
+    parser.add_argument("--wait", type=float, default=30.0,
+                        help="wall seconds to wait for the /plan service (default 30)")
+    parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
+    return parser.parse_args(argv)
+
+
+def run_swing(args, context, print_line=print) -> dict:
+    """Request the manoeuvre and spin until its outcome is known."""
+    client = SwingClient(context=context, settle_time=args.settle,
+                         progress=None if args.json else print_line)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(client)
+    try:
+        if not client.client.wait_for_service(timeout_sec=args.wait):
+            return {"success": False, "refused": True,
+                    "message": "no /plan service: is the graph running? (twokpi-graph)"}
+        client.request(args.maneuver, args.radius, args.hold_time, args.start_delay)
+        while not client.done:
+            executor.spin_once(timeout_sec=0.1)
+        return client.summary()
+    finally:
+        executor.remove_node(client)
+        client.destroy_node()
+
+
+def format_summary(out: dict) -> str:
+    if out.get("refused") or "max_position_error" not in out:
+        return f"refused: {out.get('message', '')}"
+    lines = [f"{out['maneuver']}: {'SUCCESS' if out['success'] else 'FAILED'}"
+             + (f" ({out['message']})" if out.get("message") else "")]
+    for phase, err in out["max_position_error"].items():
+        lines.append(f"  max |H − H^r| in {phase:10s} {1e3 * err:7.1f} mm")
+    if "max_angle_from_up_in_hold_deg" in out:
+        lines.append(f"  max angle from up while upright {out['max_angle_from_up_in_hold_deg']:.2f}°")
+    if "final_angle_from_down_deg" in out:
+        lines.append(f"  angle from hanging at the end   {out['final_angle_from_down_deg']:.2f}°")
+    if "max_abs_torque" in out:
+        lines.append("  max |torque| " + ", ".join(f"{x:.2f}" for x in out["max_abs_torque"])
+                     + " N·m")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    context = rclpy.context.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.ALL)
+    started = time.monotonic()
+    try:
+        out = run_swing(args, context)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print("interrupted", file=sys.stderr)
+        return 130
+    finally:
+        context.try_shutdown()
+    out["wall_time"] = time.monotonic() - started
+    print(json.dumps(out, indent=2) if args.json else format_summary(out))
+    if out.get("refused"):
+        return 2
+    return 0 if out["success"] else 1

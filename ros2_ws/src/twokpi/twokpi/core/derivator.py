@@ -1,0 +1,123 @@
+"""Joint angles and velocities from incremental encoders (paper §6.1, the "derivator").
+
+The encoder gives, at each measurement instant, the count c (the true angle lies in
+[c, c + 1)·res), the time of the last count transition (on an 800 ns clock) and its
+direction. A transition is an exact sample of the angle: at that time the angle was on
+the boundary between two cells. The derivator therefore works on the events
+(transition time, boundary angle), not on the quantized angle, which is what keeps the
+speed accurate at very low speed (§6.1):
+
+- the velocity is the slope of a weighted least-squares line through the recent events,
+  with weights exp(−age/τ) (τ = 4 ms, §6.1); at constant speed every event lies on one
+  line, so the slope is exact however far apart the transitions are;
+- between transitions the speed is bounded by the time since the last one: had the
+  joint kept moving at |v| in the direction of that transition it would have crossed
+  the next boundary after res/|v|, so |v| < res/(t − t_last). A joint that stops thus
+  sees its speed decay to 0 like 1/t, and a reversal right after a transition (slope
+  against the direction of that transition) reads as 0 until the next event;
+- the angle is the last boundary plus the motion since then, clamped to the count's
+  cell, which is certain.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Events kept per joint; with τ = 4 ms and at most one event per 4 ms measurement the
+#: weight of the oldest is below e^-7.
+HISTORY = 8
+#: Bound on age/τ in the weights, so that a lone old event keeps a (tiny) nonzero weight.
+MAX_AGE_OVER_TAU = 30.0
+
+
+class Derivator:
+    """Per-joint event filter; `update` is called at every measurement (4 ms)."""
+
+    def __init__(self, resolution, tau: float = 0.004, clock: float = 800e-9):
+        self.resolution = np.asarray(resolution, dtype=float)
+        self.tau = float(tau)
+        self.clock = float(clock)
+        n = len(self.resolution)
+        self._t = np.zeros((n, HISTORY))
+        self._angle = np.zeros((n, HISTORY))
+        self._n_events = np.zeros(n, dtype=int)
+        self._last_stamp = np.full(n, np.nan)
+
+    def reset(self) -> None:
+        self._n_events[:] = 0
+        self._last_stamp[:] = np.nan
+
+    def update(self, t_meas, counts, last_transition, last_direction):
+        """Angle (rad) and velocity (rad/s) of each joint at the measurement time.
+
+        `last_transition` are times in the same clock as `t_meas`; `last_direction`
+        is +1 (count went up), −1 (down) or 0 (no transition yet).
+        """
+        counts = np.asarray(counts)
+        last_transition = np.asarray(last_transition, dtype=float)
+        last_direction = np.asarray(last_direction)
+        n = len(self.resolution)
+        angle = np.empty(n)
+        velocity = np.empty(n)
+        for j in range(n):
+            angle[j], velocity[j] = self._joint(
+                j, float(t_meas), int(counts[j]), last_transition[j], int(last_direction[j])
+            )
+        return angle, velocity
+
+    def _joint(self, j, t_meas, count, t_tr, direction):
+        res = self.resolution[j]
+        low = count * res
+        if direction == 0:
+            return low + 0.5 * res, 0.0
+        if t_tr != self._last_stamp[j]:
+            # Going up, the count became `count` at boundary count·res; going down it
+            # left count + 1, i.e. crossed (count + 1)·res.
+            self._push(j, t_tr, (count + (direction < 0)) * res)
+            self._last_stamp[j] = t_tr
+        k = self._n_events[j]
+        if k < 2:
+            return low + 0.5 * res, 0.0
+        since = max(t_meas - self._t[j, k - 1], 0.0)
+        a1, a2 = self._fit(self._t[j, :k], self._angle[j, :k])
+        v = a1 + 2.0 * a2 * since
+        moved = (a1 + a2 * since) * since
+        if direction * moved < 0.0:
+            # the fit turned back across the boundary just crossed, but no transition
+            # says so: the turn is later than it predicts
+            v, moved = 0.0, 0.0
+        # the stamp may be up to one clock tick before the true transition
+        quiet = since - self.clock
+        if quiet > 0.0 and direction * v > res / quiet:
+            v = direction * res / quiet
+        a = self._angle[j, k - 1] + moved
+        return min(max(a, low), low + res), v
+
+    def _push(self, j, t, a):
+        k = self._n_events[j]
+        if k == HISTORY:
+            self._t[j, :-1] = self._t[j, 1:]
+            self._angle[j, :-1] = self._angle[j, 1:]
+            k -= 1
+        self._t[j, k] = t
+        self._angle[j, k] = a
+        self._n_events[j] = k + 1
+
+    def _fit(self, t, a):
+        """θ ≈ θ_n + a1·(t − t_n) + a2·(t − t_n)² through the newest event n (exact).
+
+        Weighted least squares on the older events, weights exp(−age/τ) taken relative
+        to the second newest (so the fit depends on the spacing of the events only
+        through ratios). With one older event the fit is the line through both; with
+        more, the curvature term removes the lag of a line fit under acceleration.
+        """
+        h = t[-1] - t[-2]
+        x = (t[:-1] - t[-1]) / h  # x[-1] = −1
+        y = a[:-1] - a[-1]
+        w = np.exp(-np.minimum((x[-1] - x) * h / self.tau, MAX_AGE_OVER_TAU))
+        s2, s3, s4 = ((w * x**p).sum() for p in (2, 3, 4))
+        r1, r2 = (w * x * y).sum(), (w * x**2 * y).sum()
+        det = s2 * s4 - s3 * s3
+        if len(x) == 1 or det <= 1e-12 * s2 * s4:
+            return r1 / s2 / h, 0.0
+        return (r1 * s4 - r2 * s3) / det / h, (s2 * r2 - s3 * r1) / det / h**2

@@ -1,0 +1,46 @@
+"""The low-level joint velocity loop (paper §5: "for each actuated axis, the correction
+from the reference torque ... is computed via a simple high-gain and proportional
+angular velocity-loop").
+
+Every control period (12 ms, §6.1): torque = τ^r + K (q̇_set − q̇), clipped to the
+effort limits and held until the next period. K_i = M_ii/τ_loop with M_ii the nominal
+inertia seen by joint i, so that each joint alone follows its set-point with the time
+constant τ_loop = 66 ms (§6.1, "manipulator angular speed control time constant").
+
+Without a plan the arm holds a pose: set-point (q_hold − q)/τ_hold (a weak position
+correction, so that it does not drift; zero at the pose) and the nominal gravity torque
+at the held pose as the reference torque.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Time constant of the velocity loop (s), paper §6.1.
+LOOP_TAU = 0.066
+#: Time constant of the position correction while holding without a plan (s): an
+#: order of magnitude slower than the velocity loop, so the two do not interact.
+HOLD_TAU = 1.0
+
+
+def velocity_gains(inertia_diagonal, loop_tau: float = LOOP_TAU) -> np.ndarray:
+    """K_i = M_ii/τ_loop (N·m·s/rad) for the joints of `inertia_diagonal`."""
+    return np.asarray(inertia_diagonal, float) / loop_tau
+
+
+class JointVelocityController:
+    """τ = τ^r + K (q̇_set − q̇), clipped to ±effort_limit (actuated joints only)."""
+
+    def __init__(self, gains, effort_limit):
+        self.gains = np.asarray(gains, float)
+        self.effort_limit = np.asarray(effort_limit, float)
+
+    def torque(self, q_dot, q_dot_set, effort_ref) -> np.ndarray:
+        tau = (np.asarray(effort_ref, float)
+               + self.gains * (np.asarray(q_dot_set, float) - np.asarray(q_dot, float)))
+        return np.clip(tau, -self.effort_limit, self.effort_limit)
+
+
+def hold_setpoint(q, q_hold, hold_tau: float = HOLD_TAU) -> np.ndarray:
+    """Velocity set-point that brings q back to q_hold with time constant hold_tau."""
+    return (np.asarray(q_hold, float) - np.asarray(q, float)) / hold_tau

@@ -1,0 +1,130 @@
+"""The high-level pendulum controller (paper §5.1-5.2, as read in
+shared/notes/pendulum-controller.md).
+
+Input at each control instant: the measured oscillation centre H, its velocity V_H and
+the suspension point S, and the reference sample (H^r, V_H^r, A^r, u^r, du^r/dt, ṡ_r).
+Output: the Cartesian velocity set-point V of S. Only g and l_H enter (§5: "the
+pendulum dynamics ... admits only two well defined parameters").
+
+The law, with u = (H − S)/|H − S|, V_H⊥ = V_H − (V_H·u)u, e = V_H − V_H^r, p = H − H^r:
+  σ_i = −sign(ṡ_r)·τ_i·g                              (σ_i ṡ_r < 0: flips at t_c)
+  λ1 = 1/σ1 + 1/σ2,  λ2 = −1/(σ1σ2)                   (§5.2, after (6))
+  E = du^r/dt + λ1 ṡ_r (ξu − u^r) + λ2 ṡ_r (e − p ṡ_r/σ3)   (= ṡ_r η, (6)-(7))
+  ξ̇ = u·E,  W⊥ = (E − (u·E)u)/ξ,  −l_H w = ξ ṡ_r
+  ζ̇ = g·u + V_H⊥·W⊥ + ξ ṡ_r,  V = ζu + V_H⊥ − l_H W⊥       (§5.2)
+E is η multiplied by ṡ_r, so nothing divides by ṡ_r, which crosses 0 at t_c; the
+feedback gains all vanish there (the linearisation is not controllable at free fall,
+§4). In the s_r scale the velocity error obeys e'' − λ1 e' − λ2 e = 0 (roots 1/σ1,
+1/σ2); at rest and at |ṡ_r| = g the τ_i are time constants, and the position term makes
+the rest dynamics p⃛ + (1/τ1 + 1/τ2) p̈ + ṗ/(τ1τ2) + p/(τ1τ2τ3) = 0, stable only for
+τ3 > τ1τ2/(τ1 + τ2) (the note, finding 4).
+
+The same law runs continuously: with a rest reference it stabilises the hanging
+pendulum before a manoeuvre and balances it upright after one; ξ and ζ carry on from
+one phase to the next.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .reference import ReferenceSample
+
+#: The paper's tracking time constants (§6.1): σ1, σ2 (velocity) and σ3 (position), s.
+PAPER_TAU = (0.150, 0.225, 0.675)
+UP = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class PendulumDiagnostics:
+    """What the controller saw and decided at one instant (PendulumState message)."""
+
+    t: float
+    mode: str
+    h: np.ndarray
+    v_h: np.ndarray
+    u: np.ndarray
+    s: np.ndarray
+    position_error: np.ndarray
+    velocity_error: np.ndarray
+    angle_error: float
+    angle_from_up: float
+    xi: float
+    zeta: float
+    s_r_dot: float
+    v_setpoint: np.ndarray
+
+
+def rest_mode(ref: ReferenceSample) -> str:
+    """idle_down / idle_up for a reference at rest (no motion of H), else tracking."""
+    if np.any(ref.h_d1) or np.any(ref.h_d2):
+        return "tracking"
+    return "idle_up" if ref.s_r_dot > 0.0 else "idle_down"
+
+
+class PendulumController:
+    """The dynamic feedback (ξ, ζ) of §5.2, explicit Euler over each control period.
+
+    `printed` lists deliberately wrong readings of the printed §5.2, for the tests that
+    show why the note's reading is needed: "no_pole_flip" (σ_i keep the sign they have
+    hanging), "lambda1_vh" (λ1 term with [V_H^r]' instead of u^r), "position_sign"
+    (the sign of (7) as printed).
+    """
+
+    def __init__(self, l_h: float, g: float = 9.81, tau=PAPER_TAU, *,
+                 printed: frozenset = frozenset()):
+        self.l_h = float(l_h)
+        self.g = float(g)
+        self.g_vec = np.array([0.0, 0.0, -self.g])
+        self.tau = tuple(float(x) for x in tau)
+        self._printed = frozenset(printed)
+        self.xi = 1.0
+        self.zeta: float | None = None
+
+    def reset(self) -> None:
+        """Forget ξ, ζ: the next update starts from ξ = 1, ζ = V_H·u (the note)."""
+        self.xi, self.zeta = 1.0, None
+
+    def poles(self, s_r_dot: float) -> tuple[float, float, float]:
+        """σ1, σ2, σ3 (m/s) with σ_i·ṡ_r < 0: |σ_i| = τ_i g (the note)."""
+        sign = -np.sign(s_r_dot) if s_r_dot != 0.0 else -1.0
+        if "no_pole_flip" in self._printed:
+            sign = 1.0
+        return tuple(sign * t * self.g for t in self.tau)
+
+    def update(self, dt: float, h, v_h, s, ref: ReferenceSample):
+        """V (m/s), the velocity set-point of S, and the diagnostics; then advance ξ, ζ
+        by `dt` (the control period) with the derivatives taken at this instant."""
+        h, v_h, s = (np.asarray(x, dtype=float) for x in (h, v_h, s))
+        u = (h - s) / np.linalg.norm(h - s)
+        v_perp = v_h - (v_h @ u) * u
+        if self.zeta is None:
+            self.zeta = float(v_h @ u)
+        s_r_dot = ref.s_r_dot
+        e = v_h - ref.h_d1
+        p = h - ref.h
+        sigma1, sigma2, sigma3 = self.poles(s_r_dot)
+        lam1 = 1.0 / sigma1 + 1.0 / sigma2
+        lam2 = -1.0 / (sigma1 * sigma2)
+        # [V_P^r]' = u^r; the printed [V_H^r]' = A^r/ṡ_r differs by g/ṡ_r
+        lam1_term = (s_r_dot * self.xi * u - ref.h_d2 if "lambda1_vh" in self._printed
+                     else s_r_dot * (self.xi * u - ref.u))
+        pos_sign = -1.0 if "position_sign" in self._printed else 1.0
+        big_e = (ref.u_d1 + lam1 * lam1_term
+                 + lam2 * s_r_dot * (e - pos_sign * p * s_r_dot / sigma3))
+        xi_dot = float(u @ big_e)
+        w_perp = (big_e - xi_dot * u) / self.xi
+        v_set = self.zeta * u + v_perp - self.l_h * w_perp
+        zeta_dot = float(self.g_vec @ u + v_perp @ w_perp + self.xi * s_r_dot)
+        diag = PendulumDiagnostics(
+            t=ref.t, mode=rest_mode(ref), h=h, v_h=v_h, u=u, s=s,
+            position_error=p, velocity_error=e,
+            angle_error=float(np.arccos(np.clip(u @ ref.u, -1.0, 1.0))),
+            angle_from_up=float(np.arccos(np.clip(u @ UP, -1.0, 1.0))),
+            xi=self.xi, zeta=self.zeta, s_r_dot=s_r_dot, v_setpoint=v_set,
+        )
+        self.xi += dt * xi_dot
+        self.zeta += dt * zeta_dot
+        return v_set, diag

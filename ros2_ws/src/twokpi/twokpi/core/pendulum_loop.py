@@ -1,0 +1,43 @@
+"""The high-level loop of paper §5 around the pendulum controller, from joints to joints.
+
+Measured joint angles and velocities → H, V_H, S through the kinematics and l_H →
+the §5.2 controller → the Cartesian velocity set-point V of S → joint velocity
+set-points through the arm's Jacobian (`velocity_map`). The manipulator model enters only through its
+geometry (the Jacobian), as the paper's robustness argument requires.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from twokpi.core.kinematics import (forward_s, jacobian_s, oscillation_centre_velocity,
+                                    pendulum_direction)
+from twokpi.core.model import RobotModel
+from twokpi.core.pendulum_control import PendulumController, PendulumDiagnostics
+from twokpi.core.reference import ReferenceSample
+from twokpi.core.velocity_map import joint_velocity_setpoint
+
+class PendulumLoop:
+    """One instance per pendulum controller; `step` runs once per control period."""
+
+    def __init__(self, model: RobotModel, tau=(0.150, 0.225, 0.675),
+                 control_period: float = 0.012):
+        self.model = model
+        self.n_arm = len(model.actuated_names)
+        self.control_period = control_period
+        self.controller = PendulumController(model.l_h, model.g, tau)
+
+    def measure(self, q5, qd5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(H, V_H, S) of the measured joint state."""
+        q5 = np.asarray(q5, dtype=float)
+        q_arm, phi = q5[: self.n_arm], q5[self.n_arm:]
+        s = forward_s(self.model, q_arm)
+        h = s + self.model.l_h * pendulum_direction(self.model, q_arm, phi)
+        return h, oscillation_centre_velocity(self.model, q5, qd5), s
+
+    def step(self, q5, qd5, ref: ReferenceSample) -> tuple[np.ndarray, PendulumDiagnostics]:
+        """Joint velocity set-points of the arm, and what the controller saw and decided."""
+        h, v_h, s = self.measure(q5, qd5)
+        v_set, diag = self.controller.update(self.control_period, h, v_h, s, ref)
+        jac = jacobian_s(self.model, np.asarray(q5, dtype=float)[: self.n_arm])
+        return joint_velocity_setpoint(jac, v_set, ref.q_d1[: self.n_arm]), diag

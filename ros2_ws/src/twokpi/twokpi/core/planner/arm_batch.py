@@ -1,0 +1,113 @@
+"""The arm's kinematics over many samples at once (vectorised core/kinematics.py).
+
+core/kinematics.py works one sample at a time (~0.5 ms for S, J, J̇θ̇ and the Cardan
+rates); a plan has thousands of samples, so the planner evaluates the same formulas on
+(N, ...) arrays, from the same URDF chain in the RobotModel. The tests check both agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import kinematics as kin
+from ..model import RobotModel
+
+#: Samples between two exact (analytic) IK solutions seeding the batched Newton IK.
+IK_SEED_STRIDE = 16
+#: Newton iterations of the batched IK, and the residual |FK(θ) − S| it must reach (m).
+IK_ITERATIONS = 6
+IK_TOLERANCE = 1e-12
+
+
+@dataclass(frozen=True)
+class ArmFrames:
+    """Per sample: world axis and a point of each arm joint (N, 3, 3) [sample, joint, xyz],
+    the suspension point S (N, 3) and the rotation of the Cardan base frame (N, 3, 3)."""
+
+    axes: np.ndarray
+    points: np.ndarray
+    s: np.ndarray
+    r_c: np.ndarray
+
+
+def _rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    # Rodrigues on a batch of angles about one axis: I + sin q K + (1 − cos q) K².
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return (np.eye(3) + np.sin(angles)[:, None, None] * k
+            + (1.0 - np.cos(angles))[:, None, None] * (k @ k))
+
+
+def arm_frames(model: RobotModel, q_arm: np.ndarray) -> ArmFrames:
+    """Forward kinematics of the arm chain for q_arm of shape (N, 3)."""
+    n = len(q_arm)
+    rot, pos = np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3))
+    axes, points = [], []
+    for i, joint in enumerate(model.chain[:3]):
+        pos = pos + rot @ joint.origin_xyz
+        rot = rot @ joint.origin_rot
+        axes.append(rot @ joint.axis)
+        points.append(pos)
+        rot = rot @ _rotations(joint.axis, q_arm[:, i])
+    cardan = model.chain[3]
+    return ArmFrames(np.stack(axes, axis=1), np.stack(points, axis=1),
+                     pos + rot @ cardan.origin_xyz, rot @ cardan.origin_rot)
+
+
+def jacobian(f: ArmFrames) -> np.ndarray:
+    """dS/dθ, shape (N, 3, 3): column i is a_i × (S − p_i)."""
+    return np.swapaxes(np.cross(f.axes, f.s[:, None, :] - f.points), 1, 2)
+
+
+def _parent_angular_velocities(f: ArmFrames, qd: np.ndarray) -> np.ndarray:
+    # [:, i]: angular velocity of the link carrying axis i (the joints before i).
+    w = np.cumsum(f.axes * qd[:, :, None], axis=1)
+    return np.concatenate([np.zeros_like(w[:, :1]), w[:, :-1]], axis=1)
+
+
+def jacobian_dot_qdot(f: ArmFrames, qd: np.ndarray) -> np.ndarray:
+    """J̇θ̇, shape (N, 3), so that V̇_S = Jθ̈ + J̇θ̇ (kinematics.jacobian_s_dot_qdot)."""
+    v_s = np.einsum("nij,nj->ni", jacobian(f), qd)
+    v_p = np.zeros_like(f.points)
+    for i in range(1, 3):
+        for j in range(i):
+            v_p[:, i] += np.cross(f.axes[:, j], f.points[:, i] - f.points[:, j]) * qd[:, j, None]
+    axis_rates = np.cross(_parent_angular_velocities(f, qd), f.axes)
+    terms = (np.cross(axis_rates, f.s[:, None, :] - f.points)
+             + np.cross(f.axes, v_s[:, None, :] - v_p))
+    return np.einsum("nij,ni->nj", terms, qd)
+
+
+def angular_velocity(f: ArmFrames, qd: np.ndarray) -> np.ndarray:
+    """ω of the forearm, Σ a_i θ̇_i, shape (N, 3)."""
+    return np.einsum("nij,ni->nj", f.axes, qd)
+
+
+def angular_acceleration(f: ArmFrames, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """ω̇ of the forearm, Σ a_i θ̈_i + (ω_parent,i × a_i) θ̇_i, shape (N, 3)."""
+    rates = np.cross(_parent_angular_velocities(f, qd), f.axes)
+    return np.einsum("nij,ni->nj", f.axes, qdd) + np.einsum("nij,ni->nj", rates, qd)
+
+
+def inverse_s(model: RobotModel, s: np.ndarray) -> tuple[np.ndarray, int]:
+    """θ placing S at each row of `s` (N, 3), continuous along the rows.
+
+    Every IK_SEED_STRIDE-th row (and the last) is solved exactly by
+    kinematics.inverse_s (elbow branch of q_rest, each from the previous), the rows
+    between are seeded by linear interpolation and refined by batched Newton steps.
+    Returns (θ, -1) on success, or (θ, k) with k the first row not reached; raises
+    ValueError (from kinematics.inverse_s) if a seed row is out of reach.
+    """
+    seeds = np.unique(np.append(np.arange(0, len(s), IK_SEED_STRIDE), len(s) - 1))
+    q_seed, guess = np.empty((len(seeds), 3)), model.q_rest
+    for k, row in enumerate(seeds):
+        q_seed[k] = guess = kin.inverse_s(model, s[row], q_guess=guess)
+    rows = np.arange(len(s))
+    q = np.column_stack([np.interp(rows, seeds, q_seed[:, i]) for i in range(3)])
+    for _ in range(IK_ITERATIONS):
+        f = arm_frames(model, q)
+        q = q + np.linalg.solve(jacobian(f), (s - f.s)[:, :, None])[:, :, 0]
+    residual = np.linalg.norm(arm_frames(model, q).s - s, axis=1)
+    bad = ~(residual < IK_TOLERANCE)
+    return q, int(np.argmax(bad)) if np.any(bad) else -1

@@ -1,0 +1,40 @@
+"""Which reference a controller follows at a given sim time.
+
+A controller starts on a rest reference (hanging, still) and switches to a newly
+received plan at the plan's start time; after its end a plan holds its final rest
+state, so the last plan stays in force until the next one starts.
+"""
+
+from __future__ import annotations
+
+from twokpi.core.model import RobotModel
+from twokpi.core.planner.maneuvers import plan
+from twokpi.core.reference import Reference, ReferenceSample
+from twokpi.nodes.convert import NS, msg_to_reference
+from twokpi_interfaces.msg import ReferenceTrajectory
+
+
+class ReferenceTrack:
+    def __init__(self, model: RobotModel, sample_period: float = 0.004):
+        self.current: Reference = plan("hold_down", hold_time=sample_period,
+                                       sample_period=sample_period, model=model)
+        self.current_start_ns = 0
+        self.pending: list[tuple[Reference, int]] = []
+        self.received = 0
+
+    def add(self, msg: ReferenceTrajectory) -> None:
+        ref, start_ns = msg_to_reference(msg)
+        self.pending.append((ref, start_ns))
+        self.pending.sort(key=lambda item: item[1])
+        self.received += 1
+
+    def at(self, t_ns: int) -> tuple[ReferenceSample, float]:
+        """The reference sample in force at `t_ns`, and the time into its manoeuvre (s)."""
+        while self.pending and self.pending[0][1] <= t_ns:
+            self.current, self.current_start_ns = self.pending.pop(0)
+        t_rel = (t_ns - self.current_start_ns) / NS
+        return self.current.sample(t_rel), t_rel
+
+    @property
+    def maneuver(self) -> str:
+        return self.current.maneuver

@@ -1,0 +1,129 @@
+"""The replay node: plays a bag back onto the graph, raw bytes, recorded QoS, with /clock.
+
+Each recorded topic gets a publisher of its recorded type with the QoS its publishers
+offered (rosbag2's rule: the common recorded offer, keep-last; the default when the
+offers disagreed), so a transient-local topic is replayed transient-local. Messages
+are published as the CDR bytes they were recorded as. Timing comes from
+`twokpi.bag.playback`: log times paced at `rate`, with a generated /clock unless the
+bag has its own (then only the recorded one is published).
+
+Playing is a plain loop in the caller's thread (publishers need no executor); it stops
+when the bag ends (or never, with loop=True), when `stop()` is called, or when the ROS
+context shuts down (rclpy's SIGINT/SIGTERM handlers do that).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+from typing import Iterable
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+
+from twokpi.bag.errors import BagError
+from twokpi.bag.playback import Pacer, Progress, event_time, with_clock_ticks
+from twokpi.bag.qos import offer_for_recorded
+from twokpi.bag.reader import iter_messages, read_topics, time_range
+from twokpi.nodes.bag_ros import message_class, to_rclpy
+
+CLOCK_TOPIC = "/clock"
+
+
+class Replay(Node):
+    """Plays `bag` (folder or .mcap); see the module docstring."""
+
+    def __init__(self, bag: str | Path, *, rate: float = 1.0, topics: Iterable[str] | None = None,
+                 clock: bool = True, clock_period: float = 0.004, loop: bool = False,
+                 node_name: str = "replay", **node_kwargs):
+        super().__init__(node_name, **node_kwargs)
+        if not rate > 0:
+            raise BagError(f"playback rate must be positive, got {rate}")
+        self.bag, self.rate, self.loop = Path(bag), rate, loop
+        recorded = {name: info for name, info in read_topics(self.bag).items()
+                    if info.message_count}
+        wanted = set(recorded) if topics is None else {t if t.startswith("/") else "/" + t
+                                                       for t in topics}
+        unknown = sorted(wanted - set(recorded))
+        if unknown:
+            raise BagError(f"not in {self.bag} (or no messages): {', '.join(unknown)}")
+        if not clock:
+            wanted.discard(CLOCK_TOPIC)
+        self._topic_pubs = {name: self._publisher(name, recorded[name]) for name in sorted(wanted)}
+        self.topics = list(self._topic_pubs)
+        self.start_ns, self.end_ns = time_range(self.bag)
+        self.last_time_ns = self.start_ns
+        self._clock_pub = None
+        if clock and CLOCK_TOPIC not in self._topic_pubs:
+            self._clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, QoSProfile(depth=10))
+        self._clock_period_ns = round(clock_period * 1e9)
+        self._stop_requested = threading.Event()
+        self.published = 0
+        self.get_logger().info(
+            f"replaying {sum(recorded[t].message_count for t in self.topics)} messages on "
+            f"{len(self.topics)} topics from {self.bag} at rate {rate:g}"
+            + ("" if self._clock_pub is None else ", publishing /clock"))
+
+    def _publisher(self, topic, info):
+        offer = offer_for_recorded(info.offered_qos_profiles)
+        if offer is None:
+            self.get_logger().warning(f"recorded publishers of {topic} offered different QoS;"
+                                      " replaying it with the default QoS")
+            offer = offer_for_recorded([])
+        return self.create_publisher(message_class(info.type), topic, to_rclpy(offer))
+
+    def all_matched(self) -> bool:
+        """True once every publisher (the clock's too) has at least one subscriber."""
+        pubs = list(self._topic_pubs.values()) + ([self._clock_pub] if self._clock_pub else [])
+        return all(p.get_subscription_count() > 0 for p in pubs)
+
+    def stop(self) -> None:
+        """Ask `play()` to return (thread-safe)."""
+        self._stop_requested.set()
+
+    def _running(self) -> bool:
+        return not self._stop_requested.is_set() and self.context.ok()
+
+    def _wait_until(self, deadline: float) -> bool:
+        # Short sleeps so that stop() and shutdown are seen within 50 ms.
+        while self._running():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return True
+            time.sleep(min(remaining, 0.05))
+        return False
+
+    def _events(self):
+        messages = iter_messages(self.bag, self.topics)
+        if self._clock_pub is None:
+            return messages
+        return with_clock_ticks(messages, self._clock_period_ns)
+
+    def play(self, progress: Progress | None = None) -> int:
+        """Play once (or until stopped, with loop); returns the messages published."""
+        while self._running():
+            pacer = None
+            for event in self._events():
+                bag_time = event_time(event)
+                if pacer is None:
+                    pacer = Pacer(self.rate, bag_time, time.monotonic())
+                if not self._wait_until(pacer.deadline(bag_time)):
+                    break
+                self.last_time_ns = bag_time
+                if isinstance(event, int):
+                    self._publish_clock(event)
+                else:
+                    self._topic_pubs[event.topic].publish(event.data)
+                    self.published += 1
+                if progress is not None:
+                    progress.update(time.monotonic(), bag_time, self.published)
+            if not self.loop:
+                break
+        return self.published
+
+    def _publish_clock(self, bag_time: int) -> None:
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(bag_time, 10**9)
+        self._clock_pub.publish(msg)

@@ -1,0 +1,233 @@
+"""The hardware simulator node: the pybullet plant behind the real robot's interfaces.
+
+Publishes what the robot's electronics give (paper §6.1): `/encoders` every
+measurement period, `/clock` at the same instants (the simulator owns time), and for
+tools only `/ground_truth/joint_states`, `/tf` and `/robot_description`. Applies
+`/joint_efforts` with a zero-order hold.
+
+Two modes (parameter `mode`):
+- lockstep: at each control instant the simulator waits for the effort command stamped
+  with that instant's measurement time before stepping on; deterministic, as fast as
+  the CPU allows. A command that does not come within `lockstep_timeout` wall seconds
+  is logged and the last one is held, so a missing controller cannot hang the graph.
+- realtime: a wall-clock timer paces the physics; whatever command has arrived is used.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from geometry_msgs.msg import TransformStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from tf2_msgs.msg import TFMessage
+from twokpi.core.model import load_robot_model
+from twokpi.nodes.convert import joint_state, ns_to_stamp, seconds_to_ns, stamp_to_ns
+from twokpi.nodes.params import require
+from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
+from twokpi.nodes.validation import InputGuard
+from twokpi.sim.plant import PybulletPlant
+from twokpi_interfaces.msg import EncoderState
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)
+RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class SimNode(Node):
+    def __init__(self, context=None, parameter_overrides=None, plant_kwargs=None):
+        super().__init__("sim", context=context, parameter_overrides=parameter_overrides)
+        # The simulator is the source of /clock: its own timers run on the wall clock.
+        self.set_parameters([Parameter("use_sim_time", value=False)])
+        self.mode = require(self, "mode", str, "lockstep | realtime")
+        if self.mode not in ("lockstep", "realtime"):
+            raise ConfigError(f"parameter 'mode' must be lockstep or realtime, not '{self.mode}'")
+        physics_dt = require(self, "physics_dt", float, "pybullet step (s)")
+        measurement = require(self, "measurement_period", float, "encoder period (s)")
+        control = require(self, "control_period", float, "lockstep wait period (s)")
+        self.lockstep_timeout = require(self, "lockstep_timeout", float, "wall s")
+        self.wait_for_controller = require(self, "wait_for_controller", bool)
+        tf_period = require(self, "tf_period", float, "s between /tf messages")
+        initial_phi = require(self, "initial_phi", list, "Cardan angles at start (rad)")
+        mass_scale = require(self, "mass_scale", float, "manipulator mass factor")
+        friction = require(self, "joint_friction", float, "N·m·s/rad")
+
+        self.step_ns = seconds_to_ns(physics_dt)
+        self.measurement_ns = seconds_to_ns(measurement)
+        control_ns = seconds_to_ns(control)
+        tf_ns = seconds_to_ns(tf_period)
+        for name, ns in (("measurement_period", self.measurement_ns),
+                         ("control_period", control_ns), ("tf_period", tf_ns)):
+            if ns <= 0 or ns % self.step_ns:
+                raise ConfigError(f"{name} must be a positive multiple of physics_dt")
+        if control_ns % self.measurement_ns:
+            raise ConfigError("control_period must be a multiple of measurement_period")
+        self.steps_per_measurement = self.measurement_ns // self.step_ns
+        self.measurements_per_control = control_ns // self.measurement_ns
+        self.measurements_per_tf = max(1, tf_ns // self.measurement_ns)
+
+        self.model = load_robot_model()
+        kwargs = dict(initial_phi=tuple(initial_phi), mass_scale=mass_scale,
+                      joint_friction=friction)
+        kwargs.update(plant_kwargs or {})
+        self.plant = PybulletPlant(self.model, physics_dt, **kwargs)
+        self.names = list(self.model.joint_names)
+        self.actuated = list(self.model.actuated_names)
+        self.resolution = np.asarray(self.model.encoder_resolution, dtype=float)
+
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", RELIABLE)
+        self.pub_encoders = self.create_publisher(EncoderState, "/encoders", RELIABLE)
+        self.pub_truth = self.create_publisher(JointState, "/ground_truth/joint_states", RELIABLE)
+        self.pub_tf = self.create_publisher(TFMessage, "/tf", 10)
+        self.pub_description = self.create_publisher(String, "/robot_description", LATCHED)
+        self.pub_description.publish(String(data=self.model.urdf_text))
+        self.guard = InputGuard(self, "joint_efforts", self.actuated, field="effort")
+        self.create_subscription(JointState, "/joint_efforts", self._on_effort, RELIABLE)
+
+        self.t_ns = 0
+        self.measurement_index = 0
+        self.awaiting_ns: int | None = None
+        self.awaiting_since = 0.0
+        self.started = False
+        self.commands_applied = 0
+        self.lockstep_timeouts = 0
+        self.wall_start = 0.0
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._start_timer = self.create_timer(0.01, self._maybe_start, clock=wall)
+        self._watch_timer = None
+        self._rt_timer = None
+        if self.mode == "lockstep":
+            self._watch_timer = self.create_timer(0.05, self._check_lockstep, clock=wall)
+        else:
+            self._rt_timer = self.create_timer(measurement, self._realtime_tick, clock=wall)
+        self.get_logger().info(
+            f"pybullet plant ready ({self.mode}, physics {physics_dt * 1e3:g} ms, "
+            f"measurements every {measurement * 1e3:g} ms)")
+
+    # -- start-up ---------------------------------------------------------------
+    def _controller_connected(self) -> bool:
+        """The whole chain is there: encoders read, set-points and efforts published."""
+        return (self.pub_encoders.get_subscription_count() > 0
+                and self.count_publishers("/joint_velocity_setpoint") > 0
+                and self.count_publishers("/joint_efforts") > 0)
+
+    def _maybe_start(self) -> None:
+        if self.wait_for_controller and not self._controller_connected():
+            return
+        self._start_timer.cancel()
+        self.started = True
+        self.wall_start = time.monotonic()
+        self.get_logger().info("controller connected: physics running")
+        self._measure()
+        if self.mode == "lockstep":
+            self._lockstep_after_measurement()
+
+    # -- physics and measurements ---------------------------------------------
+    def _advance_one_measurement(self) -> None:
+        self.plant.advance(self.steps_per_measurement)
+        self.t_ns += self.measurement_ns
+        self.measurement_index += 1
+
+    def _measure(self) -> None:
+        """Publish /clock, /encoders and ground truth for the instant `t_ns`."""
+        stamp = ns_to_stamp(self.t_ns)
+        self.pub_clock.publish(ClockMsg(clock=stamp))
+        reading = self.plant.encoders()
+        msg = EncoderState()
+        msg.header.stamp = stamp
+        msg.name = self.names
+        msg.count = [int(c) for c in reading.counts]
+        msg.resolution = [float(r) for r in self.resolution]
+        # No transition yet is NaN in the plant and a zero stamp on the wire.
+        msg.last_transition = [ns_to_stamp(0 if math.isnan(t) else int(round(t * 1e9)))
+                               for t in reading.last_transition]
+        msg.last_direction = [int(d) for d in reading.last_direction]
+        msg.transition_clock_period = float(self.model.transition_clock)
+        self.pub_encoders.publish(msg)
+        q, qd = self.plant.true_state()
+        self.pub_truth.publish(joint_state(self.names, self.t_ns, position=q, velocity=qd))
+        if self.measurement_index % self.measurements_per_tf == 0:
+            self._publish_tf(stamp)
+
+    def _publish_tf(self, stamp) -> None:
+        msg = TFMessage()
+        for link, (pos, quat) in self.plant.link_poses().items():
+            tf = TransformStamped()
+            tf.header.stamp = stamp
+            tf.header.frame_id = "world"
+            tf.child_frame_id = link
+            tf.transform.translation.x, tf.transform.translation.y, \
+                tf.transform.translation.z = (float(v) for v in pos)
+            r = tf.transform.rotation
+            r.x, r.y, r.z, r.w = (float(v) for v in quat)
+            msg.transforms.append(tf)
+        self.pub_tf.publish(msg)
+
+    def _is_control_instant(self) -> bool:
+        return self.measurement_index % self.measurements_per_control == 0
+
+    # -- lockstep ---------------------------------------------------------------
+    def _lockstep_after_measurement(self) -> None:
+        """Step on through measurement instants until one where a command is due."""
+        while not self._is_control_instant():
+            self._advance_one_measurement()
+            self._measure()
+        self.awaiting_ns = self.t_ns
+        self.awaiting_since = time.monotonic()
+
+    def _lockstep_continue(self) -> None:
+        self.awaiting_ns = None
+        self._advance_one_measurement()
+        self._measure()
+        self._lockstep_after_measurement()
+
+    def _check_lockstep(self) -> None:
+        if self.awaiting_ns is None:
+            return
+        if time.monotonic() - self.awaiting_since > self.lockstep_timeout:
+            self.lockstep_timeouts += 1
+            self.get_logger().warning(
+                f"no effort command for t = {self.awaiting_ns / 1e9:.3f} s within "
+                f"{self.lockstep_timeout:g} s: holding the last command",
+                throttle_duration_sec=5.0)
+            self._lockstep_continue()
+
+    # -- realtime ---------------------------------------------------------------
+    def _realtime_tick(self) -> None:
+        if not self.started:
+            return
+        behind_ns = seconds_to_ns(time.monotonic() - self.wall_start) - self.t_ns
+        # Catch up at most a few periods at once after a stall instead of racing.
+        for _ in range(min(4, max(0, behind_ns // self.measurement_ns))):
+            self._advance_one_measurement()
+            self._measure()
+
+    # -- commands ---------------------------------------------------------------
+    def _on_effort(self, msg: JointState) -> None:
+        effort = self.guard.check(msg, now_ns=self.t_ns)
+        if effort is None:
+            return
+        self.plant.set_torques(effort)
+        self.commands_applied += 1
+        if self.mode == "lockstep" and self.awaiting_ns is not None \
+                and stamp_to_ns(msg.header.stamp) == self.awaiting_ns:
+            self._lockstep_continue()
+
+    def close(self) -> None:
+        self.plant.close()
+
+
+def main(argv=None) -> int:
+    _, rclpy_args = parse_node_args(
+        "twokpi-sim",
+        "The 2kπ robot in pybullet: publishes /clock, /encoders, /tf, /robot_description "
+        "and /ground_truth/joint_states; applies /joint_efforts.", argv)
+    return spin_node(lambda ctx: SimNode(context=ctx), rclpy_args)

@@ -1,0 +1,220 @@
+"""twokpi-graph: start the whole node graph as separate processes, like a launch file.
+
+Each node runs as its own process with the graph's parameters file. The script waits
+until every node is up and every link of the graph is matched (publishers and
+subscriptions seen on both ends, the /plan service available): no fixed sleep. Ctrl-C
+(or SIGTERM) is forwarded to every node; the script then waits for them to exit
+(the recorder closes its bag). If a node dies, the others are stopped too.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from twokpi.rosenv import apply_ros_defaults
+from twokpi_bringup import params_file
+
+#: (executable, node name) of every node, in start order.
+NODES = (
+    ("twokpi-sim", "sim"),
+    ("twokpi-derivator", "derivator"),
+    ("twokpi-pendulum-controller", "pendulum_controller"),
+    ("twokpi-joint-controller", "joint_controller"),
+    ("twokpi-planner", "planner"),
+)
+RECORDER = ("twokpi-record", "recorder")
+
+#: (topic, publishers, subscriptions) that must be matched before the graph is ready.
+LINKS = (
+    ("/encoders", 1, 1),
+    ("/joint_states", 1, 2),
+    ("/joint_velocity_setpoint", 1, 1),
+    ("/joint_efforts", 1, 1),
+    ("/reference", 1, 2),
+    ("/pendulum_state", 1, 0),
+    ("/clock", 1, 4),
+)
+
+
+def _bin(name: str) -> str:
+    """The console script next to this interpreter (the venv), else the one on PATH."""
+    here = Path(sys.executable).parent / name
+    return str(here) if here.exists() else name
+
+
+@dataclass
+class Graph:
+    """The node processes of one graph; use as a context manager."""
+
+    params: Path = field(default_factory=params_file)
+    mode: str = "lockstep"
+    record: str | None = None
+    bag_dir: Path = Path("bags")
+    overrides: dict[str, list[str]] = field(default_factory=dict)
+    env: dict[str, str] | None = None
+    quiet: bool = False
+    procs: dict[str, subprocess.Popen] = field(default_factory=dict)
+
+    def command(self, executable: str, node: str) -> list[str]:
+        ros = list(self.overrides.get(node, []))
+        if node == "recorder":
+            # Records every topic of the graph, stamped in sim time like the graph.
+            cmd = [_bin(executable), "--name", str(self.record), "--root", str(self.bag_dir),
+                   "--use-sim-time"]
+        else:
+            cmd = [_bin(executable), "--params-file", str(self.params)]
+        if node == "sim":
+            ros = ["-p", f"mode:={self.mode}", *ros]
+        return cmd + (["--ros-args", *ros] if ros else [])
+
+    def nodes(self):
+        return NODES + ((RECORDER,) if self.record else ())
+
+    def start(self) -> None:
+        env = dict(os.environ if self.env is None else self.env)
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        out = subprocess.DEVNULL if self.quiet else None
+        # The recorder starts first so that it sees every message from the first one.
+        for executable, node in sorted(self.nodes(), key=lambda n: n[1] != "recorder"):
+            self.procs[node] = subprocess.Popen(
+                self.command(executable, node), env=env, stdout=out, stderr=out,
+                start_new_session=True)  # Ctrl-C in a terminal reaches us, we forward it
+
+    def dead(self) -> dict[str, int]:
+        return {name: p.returncode for name, p in self.procs.items() if p.poll() is not None}
+
+    def wait_ready(self, context, timeout: float = 60.0) -> None:
+        """Block until every node and link is up; RuntimeError naming what is missing."""
+        from rclpy.node import Node
+
+        probe = Node("graph_probe", context=context)
+        from twokpi_interfaces.srv import PlanManeuver
+
+        client = probe.create_client(PlanManeuver, "/plan")
+        deadline = time.monotonic() + timeout
+        missing = ["(not checked yet)"]
+        try:
+            while time.monotonic() < deadline:
+                if self.dead():
+                    raise RuntimeError(f"node process exited during start-up: {self.dead()}")
+                missing = self._missing(probe, client)
+                if not missing:
+                    return
+                client.wait_for_service(timeout_sec=0.1)
+        finally:
+            probe.destroy_node()
+        raise RuntimeError(f"graph not ready after {timeout:g} s: missing {', '.join(missing)}")
+
+    def _missing(self, probe, client) -> list[str]:
+        names = set(probe.get_node_names())
+        missing = [f"node {n}" for _, n in self.nodes() if n not in names]
+        for topic, pubs, subs in LINKS:
+            if probe.count_publishers(topic) < pubs:
+                missing.append(f"publisher of {topic}")
+            need = subs + (1 if self.record else 0)
+            if probe.count_subscribers(topic) < need:
+                missing.append(f"subscribers of {topic}")
+        if not client.service_is_ready():
+            missing.append("service /plan")
+        return missing
+
+    def stop(self, timeout: float = 20.0) -> dict[str, int]:
+        """SIGINT the nodes, then the recorder (so it sees their last messages); exit codes.
+
+        A process still running after `timeout` seconds is killed.
+        """
+        codes = {}
+        for group in ([n for n in self.procs if n != "recorder"],
+                      [n for n in self.procs if n == "recorder"]):
+            for name in group:
+                if self.procs[name].poll() is None:
+                    self.procs[name].send_signal(signal.SIGINT)
+            deadline = time.monotonic() + timeout
+            for name in group:
+                p = self.procs[name]
+                try:
+                    codes[name] = p.wait(timeout=max(0.1, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    codes[name] = p.wait()
+        return codes
+
+    def __enter__(self):
+        self.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(
+        prog="twokpi-graph",
+        description="Start the 2kπ node graph (simulator, derivator, both controllers, planner "
+                    "and, with --record, the recorder) as separate processes, wait until it is "
+                    "connected, and run until Ctrl-C. Then trigger manoeuvres with twokpi-swing.")
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                        help="simulator timing (default lockstep)")
+    parser.add_argument("--record", metavar="NAME", help="record the graph to bags/NAME/")
+    parser.add_argument("--bag-dir", type=Path, default=Path("bags"))
+    parser.add_argument("--params-file", type=Path, default=None,
+                        help="parameters YAML (default: twokpi_bringup/config/twokpi.yaml)")
+    parser.add_argument("--set", action="append", default=[], metavar="NODE:PARAM:=VALUE",
+                        help="override a parameter of one node, e.g. --set sim:mass_scale:=1.2")
+    parser.add_argument("--timeout", type=float, default=60.0,
+                        help="wall seconds to wait for the graph to connect (default 60)")
+    return parser.parse_args(argv)
+
+
+def overrides_from(items: list[str]) -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {}
+    for item in items:
+        node, sep, assignment = item.partition(":")
+        if not sep or ":=" not in assignment:
+            raise ValueError(f"--set {item!r}: expected NODE:PARAM:=VALUE")
+        out.setdefault(node, []).extend(["-p", assignment])
+    return out
+
+
+def main(argv=None) -> int:
+    apply_ros_defaults()
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        overrides = overrides_from(args.set)
+    except ValueError as err:
+        print(f"twokpi-graph: {err}", file=sys.stderr)
+        return 2
+    import rclpy
+
+    graph = Graph(params=args.params_file or params_file(), mode=args.mode, record=args.record,
+                  bag_dir=args.bag_dir, overrides=overrides)
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    stop = {"now": False}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.update(now=True))
+    graph.start()
+    try:
+        graph.wait_ready(context, timeout=args.timeout)
+        print(f"twokpi-graph: ready ({args.mode}); {len(graph.procs)} nodes. "
+              "Ctrl-C stops them.", flush=True)
+        while not stop["now"] and not graph.dead():
+            time.sleep(0.2)  # polling our own children; nothing to await on
+        if graph.dead():
+            print(f"twokpi-graph: a node exited: {graph.dead()}; stopping the others",
+                  file=sys.stderr)
+    except RuntimeError as err:
+        print(f"twokpi-graph: {err}", file=sys.stderr)
+        return 1
+    finally:
+        codes = graph.stop()
+        context.try_shutdown()
+        print(f"twokpi-graph: stopped; exit codes {codes}", flush=True)
+    return 0 if all(c in (0, -signal.SIGINT) for c in codes.values()) else 1

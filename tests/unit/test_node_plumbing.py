@@ -1,0 +1,137 @@
+"""The plain parts of the ROS shell: message conversions, input checks, parameters, outcome."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+
+from twokpi.analysis.outcome import Outcome, swing_time_of
+from twokpi.core.reference import JOINT_FIELDS, VECTOR_FIELDS, Reference
+from twokpi.nodes.convert import (joint_state, msg_to_reference, ns_to_stamp,
+                                  reference_to_msg, stamp_to_ns)
+from twokpi.nodes.params import overrides_from_yaml
+from twokpi.nodes.runner import _user_ros_args
+from twokpi.nodes.validation import check_joint_array
+from twokpi_bringup import params_file
+
+NAMES = ["theta1", "theta2", "theta3"]
+
+
+def _reference(n=7) -> Reference:
+    rng = np.random.default_rng(3)
+    vec = {k: rng.normal(size=(n, 3)) for k in VECTOR_FIELDS}
+    joints = {k: rng.normal(size=(n, 5)) for k in JOINT_FIELDS}
+    return Reference(
+        maneuver="swing_up", sample_period=0.002, radius=0.35, l_h=0.35, g=9.81,
+        t_c=(0.78,), s_c=0.63, t=np.arange(n) * 0.002, s_r_dot=rng.normal(size=n),
+        joint_names=("theta1", "theta2", "theta3", "phi1", "phi2"),
+        effort_joint_names=tuple(NAMES), effort=rng.normal(size=(n, 3)), **vec, **joints)
+
+
+def test_reference_message_round_trip_is_exact():
+    ref = _reference()
+    back, start_ns = msg_to_reference(reference_to_msg(ref, 1_234_000_000, 1_000_000_000))
+    assert start_ns == 1_234_000_000
+    for name in VECTOR_FIELDS + JOINT_FIELDS + ("t", "s_r_dot", "effort"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(ref, name))
+    assert back.t_c == ref.t_c and back.joint_names == ref.joint_names
+
+
+def test_reference_message_with_wrong_field_size_is_rejected():
+    msg = reference_to_msg(_reference(), 0, 0)
+    msg.h = msg.h[:-1]
+    with pytest.raises(ValueError, match="expected 7 x 3"):
+        msg_to_reference(msg)
+
+
+def test_stamps_are_exact_nanoseconds():
+    for ns in (0, 1, 999_999_999, 1_000_000_000, 123_456_789_012):
+        assert stamp_to_ns(ns_to_stamp(ns)) == ns
+
+
+def _js(names, effort, stamp_ns=10_000_000) -> JointState:
+    return joint_state(names, stamp_ns, effort=np.asarray(effort, dtype=float))
+
+
+def test_joint_array_is_reordered_to_the_expected_names():
+    values, code, _ = check_joint_array(_js(["theta3", "theta1", "theta2"], [3, 1, 2]),
+                                        NAMES, "effort", now_ns=10_000_000)
+    assert code == "" and values.tolist() == [1, 2, 3]
+
+
+@pytest.mark.parametrize("msg, code", [
+    (_js(["theta1", "theta2"], [1, 2]), "names"),
+    (_js(["theta1", "theta2", "theta2"], [1, 2, 3]), "names"),
+    (_js(["theta1", "theta2", "elbow"], [1, 2, 3]), "names"),
+    (_js(NAMES, [1, math.nan, 3]), "nonfinite"),
+    (_js(NAMES, [1, math.inf, 3]), "nonfinite"),
+    (_js(NAMES, [1, 2, 3], stamp_ns=500_000_000), "future"),
+    (_js(NAMES, [1, 2, 3], stamp_ns=0), "past"),
+])
+def test_bad_joint_arrays_are_rejected_with_their_reason(msg, code):
+    if code == "past":
+        values, got, why = check_joint_array(msg, NAMES, "effort", now_ns=5_000_000_000)
+    else:
+        values, got, why = check_joint_array(msg, NAMES, "effort", now_ns=10_000_000)
+    assert values is None and got == code and why
+
+
+def test_joint_array_of_wrong_length_is_rejected():
+    msg = _js(NAMES, [1, 2, 3])
+    msg.effort = [1.0, 2.0]
+    values, code, _ = check_joint_array(msg, NAMES, "effort", now_ns=None)
+    assert values is None and code == "length"
+
+
+def test_yaml_overrides_merge_the_wildcard_section_under_the_node_section():
+    params = {p.name: p.value for p in overrides_from_yaml(params_file(), "sim")}
+    assert params["use_sim_time"] is True
+    assert params["mode"] == "lockstep"
+    assert params["physics_dt"] == pytest.approx(0.001)
+
+
+def test_user_ros_args_are_collected_after_each_ros_args_flag():
+    argv = ["prog", "--ros-args", "-p", "a:=1", "--", "--other", "--ros-args", "-r", "x:=y"]
+    assert _user_ros_args(argv) == ["-p", "a:=1", "-r", "x:=y"]
+
+
+def test_swing_time_from_duration():
+    assert swing_time_of("swing_up", 1.24, 0.0) == pytest.approx(1.24)
+    assert swing_time_of("up_hold_down", 5.48, 3.0) == pytest.approx(1.24)
+    assert swing_time_of("hold_down", 2.0, 2.0) == 0.0
+
+
+def _run(angles_from_up, t, maneuver="up_hold_down", T=1.0, hold=1.0):
+    out = Outcome(maneuver, T, hold, duration=2 * T + hold if maneuver == "up_hold_down" else T)
+    for ti, a in zip(t, angles_from_up):
+        out.add(ti, a, 0.01)
+    return out.summary()
+
+
+def test_outcome_succeeds_when_upright_in_hold_and_hanging_at_the_end():
+    t = np.arange(0, 4.0, 0.012)
+    angle = np.where((t > 1.0) & (t < 2.0), math.radians(1.0), math.pi - math.radians(0.5))
+    s = _run(angle, t)
+    assert s["success"]
+    assert s["max_angle_from_up_in_hold_deg"] == pytest.approx(1.0)
+
+
+def test_outcome_fails_when_the_pendulum_leaves_upright_during_the_hold():
+    t = np.arange(0, 4.0, 0.012)
+    angle = np.where((t > 1.0) & (t < 2.0), math.radians(3.0), math.pi)
+    assert not _run(angle, t)["success"]
+
+
+def test_outcome_fails_when_not_back_down_at_the_end():
+    t = np.arange(0, 4.0, 0.012)
+    angle = np.where((t > 1.0) & (t < 2.0), 0.0, math.pi - math.radians(5.0))
+    assert not _run(angle, t)["success"]
+
+
+def test_outcome_fails_when_the_run_stops_before_the_manoeuvre_ends():
+    t = np.arange(0, 2.5, 0.012)
+    angle = np.where(t > 1.0, 0.0, math.pi)
+    assert not _run(angle, t)["success"]
