@@ -10,7 +10,7 @@ from rosgraph_msgs.msg import Clock
 
 from twokpi.nodes.convert import msg_to_reference, ns_to_stamp, stamp_to_ns
 from twokpi.nodes.params import overrides_from_yaml
-from twokpi.nodes.planner import REFERENCE_QOS, PlannerNode
+from twokpi.nodes.planner import LATCHED, PlannerNode
 from twokpi_bringup import params_file
 from twokpi_interfaces.msg import ReferenceTrajectory
 from twokpi_interfaces.srv import PlanManeuver
@@ -25,7 +25,7 @@ def planner(executor):
                                                                             "planner")))
     user = executor.add(Node("user", context=executor.context))
     references: list[ReferenceTrajectory] = []
-    user.create_subscription(ReferenceTrajectory, "/reference", references.append, REFERENCE_QOS)
+    user.create_subscription(ReferenceTrajectory, "/reference", references.append, LATCHED)
     clock = user.create_publisher(Clock, "/clock", 10)
     client = user.create_client(PlanManeuver, "/plan")
     assert executor.spin_until(client.service_is_ready)

@@ -98,6 +98,29 @@ def test_user_ros_args_are_collected_after_each_ros_args_flag():
     assert _user_ros_args(argv) == ["-p", "a:=1", "-r", "x:=y"]
 
 
+def test_bare_parameter_overrides_are_qualified_with_the_node_name():
+    argv = ["prog", "--ros-args", "-p", "mode:=realtime", "-p", "other:b:=2"]
+    assert _user_ros_args(argv, "sim") == ["-p", "sim:mode:=realtime", "-p", "other:b:=2"]
+    remapped = ["prog", "--ros-args", "-r", "__node:=sim2", "--param", "mode:=realtime"]
+    assert _user_ros_args(remapped, "sim")[-1] == "sim2:mode:=realtime"
+
+
+def test_command_line_parameter_beats_the_parameters_file(ros_env):
+    """What a user types after --ros-args -p wins over the graph's YAML."""
+    import subprocess
+    import sys
+
+    code = ("import sys, rclpy; from rclpy.node import Node;"
+            "from twokpi.nodes.runner import parse_node_args;"
+            "_, a = parse_node_args('t', 'sim', 'd', sys.argv);"
+            "c = rclpy.context.Context(); rclpy.init(args=a, context=c);"
+            "n = Node('sim', context=c); n.declare_parameter('mode', '');"
+            "print(n.get_parameter('mode').value)")
+    out = subprocess.run([sys.executable, "-c", code, "--ros-args", "-p", "mode:=realtime"],
+                         env=ros_env, capture_output=True, text=True, timeout=60)
+    assert out.stdout.strip() == "realtime", out.stderr
+
+
 def test_swing_time_from_duration():
     assert swing_time_of("swing_up", 1.24, 0.0) == pytest.approx(1.24)
     assert swing_time_of("up_hold_down", 5.48, 3.0) == pytest.approx(1.24)

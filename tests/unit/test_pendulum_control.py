@@ -8,8 +8,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from twokpi.core.pendulum_control import PAPER_TAU, PendulumController
+from twokpi.core.planner.maneuvers import plan
 from twokpi.harness.reduced import run_reduced, tilted_down
-from flat_reference import flat_reference
 
 L_H, G = 0.35, 9.81
 G_VEC = np.array([0.0, 0.0, -G])
@@ -17,22 +17,22 @@ G_VEC = np.array([0.0, 0.0, -G])
 
 @pytest.fixture(scope="module")
 def up_hold_down():
-    return flat_reference("up_hold_down", hold=3.0)
+    return plan("up_hold_down", hold_time=3.0)
 
 
 @pytest.fixture(scope="module")
 def swing_up():
-    return flat_reference("swing_up")
+    return plan("swing_up")
 
 
 @pytest.fixture(scope="module")
 def hold_down():
-    return flat_reference("hold_down", hold=3.0)
+    return plan("hold_down", hold_time=3.0)
 
 
 @pytest.fixture(scope="module")
 def hold_up():
-    return flat_reference("hold_up", hold=3.0)
+    return plan("hold_up", hold_time=3.0)
 
 
 # --- the law itself -----------------------------------------------------------------

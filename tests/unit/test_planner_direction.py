@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from twokpi.core.planner.cartesian import cartesian_reference
-from twokpi.core.planner.direction import (CROSSING_WINDOW, crossing_series,
-                                           normalise_with_rates)
+from twokpi.core.planner.direction import crossing_series, normalise_with_rates
 from twokpi.core.planner.flat_output import swing_duration
 from twokpi.core.planner.timeline import Segment, Timeline
 
@@ -23,8 +22,8 @@ def _ref(tl, t):
 
 @pytest.mark.parametrize("tl", [UP, DOWN, UHD], ids=["up", "down", "up_hold_down"])
 def test_u_unit_colinear_and_continuous_through_t_c(tl):
-    for t_c in tl.crossing_times():
-        t = t_c + np.linspace(-2 * CROSSING_WINDOW, 2 * CROSSING_WINDOW, 40001)
+    for cr in tl.crossings():
+        t = cr.t_c + np.linspace(-2 * cr.window, 2 * cr.window, 40001)
         c = _ref(tl, t)
         assert np.abs(np.linalg.norm(c.u, axis=1) - 1.0).max() < 1e-14
         w = c.h_d[2] - [0.0, 0.0, -G]
@@ -35,17 +34,26 @@ def test_u_unit_colinear_and_continuous_through_t_c(tl):
             assert jump < 1.5 * np.abs(dx).max() * step
 
 
-@pytest.mark.parametrize("tl", [UP, DOWN], ids=["up", "down"])
-def test_taylor_window_agrees_with_direct_formula_at_its_edge(tl):
+def _swing(radius, kind):
+    T_r = swing_duration(radius, G)
+    return Timeline((Segment(kind, 0.0, T_r),), radius, T_r, np.zeros(3))
+
+
+@pytest.mark.parametrize("radius", [0.05, 0.35, 2.0])
+@pytest.mark.parametrize("kind", ["swing_up", "swing_down"])
+def test_taylor_window_agrees_with_direct_formula_at_its_edge(radius, kind):
+    tl = _swing(radius, kind)
     (cr,) = tl.crossings()
     g = np.array([0.0, 0.0, -G])
-    for tau in (-CROSSING_WINDOW, CROSSING_WINDOW):
+    for tau in (-cr.window, cr.window):
         h = tl.h_derivatives(np.array([cr.t_c + tau]), 4)
         direct = normalise_with_rates(h[2] - g, h[3], h[4])
         series = normalise_with_rates(*crossing_series(np.array([tau]), cr.d))
         for k, (a, b) in enumerate(zip(direct, series)):
-            # w = τ·v, so the two normalisations differ by sign(τ)
-            assert np.abs(np.sign(tau) * a - b).max() < 1e-9 * max(1.0, np.abs(b).max()), k
+            # w = τ·v, so the two normalisations differ by sign(τ); compare relative
+            # to each rate's scale 1/T^k (ü ≈ 20 s⁻² for r = 0.35 m)
+            scale = (T / tl.swing_time) ** k
+            assert np.abs(np.sign(tau) * a - b).max() < 1e-9 * scale, k
 
 
 @pytest.mark.parametrize("tl", [UP, DOWN, UHD], ids=["up", "down", "up_hold_down"])

@@ -14,6 +14,7 @@ sim:
     control_period: 0.012        # s, lockstep waits for a command at these instants
     lockstep_timeout: 2.0        # wall s to wait for a command before holding the last one
     wait_for_controller: true    # physics starts once the control chain is connected
+    start_paused: false          # true: and once /sim/start (std_srvs/Trigger) is called
     tf_period: 0.04              # s, /tf of the links (for RViz / Foxglove)
     initial_phi: [0.0, 0.0]      # rad, Cardan angles at start (hanging)
     mass_scale: 1.0              # manipulator masses in the simulator only (robustness)

@@ -18,6 +18,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from twokpi.nodes.qos import STREAM
 from twokpi.rosenv import apply_ros_defaults
 from twokpi_bringup import params_file
 
@@ -59,7 +60,7 @@ class Graph:
     bag_dir: Path = Path("bags")
     overrides: dict[str, list[str]] = field(default_factory=dict)
     env: dict[str, str] | None = None
-    quiet: bool = False
+    log_dir: Path | None = None
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
 
     def command(self, executable: str, node: str) -> list[str]:
@@ -71,7 +72,11 @@ class Graph:
         else:
             cmd = [_bin(executable), "--params-file", str(self.params)]
         if node == "sim":
-            ros = ["-p", f"mode:={self.mode}", *ros]
+            ros = ["-p", f"mode:={self.mode}", "-p", "start_paused:=true", *ros]
+        if node == "recorder":
+            # As deep as the publishers' history (nodes/qos.py): a recorder that falls
+            # behind under load catches up instead of dropping samples.
+            ros = ["-p", f"queue_depth:={STREAM.depth}", *ros]
         return cmd + (["--ros-args", *ros] if ros else [])
 
     def nodes(self):
@@ -80,37 +85,62 @@ class Graph:
     def start(self) -> None:
         env = dict(os.environ if self.env is None else self.env)
         env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        out = subprocess.DEVNULL if self.quiet else None
+        if self.log_dir:
+            self.log_dir.mkdir(parents=True, exist_ok=True)
         # The recorder starts first so that it sees every message from the first one.
         for executable, node in sorted(self.nodes(), key=lambda n: n[1] != "recorder"):
+            out = open(self.log_dir / f"{node}.log", "w") if self.log_dir else None
             self.procs[node] = subprocess.Popen(
-                self.command(executable, node), env=env, stdout=out, stderr=out,
+                self.command(executable, node), env=env, stdout=out, stderr=subprocess.STDOUT,
                 start_new_session=True)  # Ctrl-C in a terminal reaches us, we forward it
+            if out:
+                out.close()
 
     def dead(self) -> dict[str, int]:
         return {name: p.returncode for name, p in self.procs.items() if p.poll() is not None}
 
     def wait_ready(self, context, timeout: float = 60.0) -> None:
-        """Block until every node and link is up; RuntimeError naming what is missing."""
-        from rclpy.node import Node
+        """Block until every node and link is up, then start the (paused) simulator.
 
-        probe = Node("graph_probe", context=context)
+        RuntimeError naming what is missing after `timeout` wall seconds.
+        """
+        from rclpy.node import Node
+        from std_srvs.srv import Trigger
+
         from twokpi_interfaces.srv import PlanManeuver
 
+        probe = Node("graph_probe", context=context)
         client = probe.create_client(PlanManeuver, "/plan")
+        start = probe.create_client(Trigger, "/sim/start")
         deadline = time.monotonic() + timeout
         missing = ["(not checked yet)"]
         try:
             while time.monotonic() < deadline:
                 if self.dead():
                     raise RuntimeError(f"node process exited during start-up: {self.dead()}")
-                missing = self._missing(probe, client)
+                missing = self._missing(probe, client) + (
+                    [] if start.service_is_ready() else ["service /sim/start"])
                 if not missing:
+                    self._call(probe, start, Trigger.Request(), deadline)
                     return
                 client.wait_for_service(timeout_sec=0.1)
         finally:
             probe.destroy_node()
         raise RuntimeError(f"graph not ready after {timeout:g} s: missing {', '.join(missing)}")
+
+    @staticmethod
+    def _call(node, client, request, deadline: float):
+        from rclpy.executors import SingleThreadedExecutor
+
+        executor = SingleThreadedExecutor(context=node.context)
+        executor.add_node(node)
+        future = client.call_async(request)
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise RuntimeError("no answer from /sim/start")
+            executor.spin_once(timeout_sec=0.1)
+        executor.remove_node(node)
+        return future.result()
 
     def _missing(self, probe, client) -> list[str]:
         names = set(probe.get_node_names())
@@ -125,14 +155,19 @@ class Graph:
             missing.append("service /plan")
         return missing
 
-    def stop(self, timeout: float = 20.0) -> dict[str, int]:
-        """SIGINT the nodes, then the recorder (so it sees their last messages); exit codes.
+    def stop(self, timeout: float = 20.0, drain: float = 0.5) -> dict[str, int]:
+        """Stop the nodes upstream first, the recorder last; return the exit codes.
 
-        A process still running after `timeout` seconds is killed.
+        The simulator stops first; `drain` seconds later (time for the messages in flight
+        to reach the nodes downstream) the controllers and planner stop, then the
+        recorder, so that the bag holds the graph's last messages. A process still
+        running `timeout` seconds after its SIGINT is killed.
         """
+        groups = (["sim"], [n for n in self.procs if n not in ("sim", "recorder")],
+                  ["recorder"])
         codes = {}
-        for group in ([n for n in self.procs if n != "recorder"],
-                      [n for n in self.procs if n == "recorder"]):
+        for i, group in enumerate(groups):
+            group = [n for n in group if n in self.procs]
             for name in group:
                 if self.procs[name].poll() is None:
                     self.procs[name].send_signal(signal.SIGINT)
@@ -144,6 +179,8 @@ class Graph:
                 except subprocess.TimeoutExpired:
                     p.kill()
                     codes[name] = p.wait()
+            if i < len(groups) - 1 and group:
+                time.sleep(drain)
         return codes
 
     def __enter__(self):

@@ -69,7 +69,8 @@ def is_complete(path: Path) -> bool:
     return tail[0] == 0x02 and tail.endswith(MAGIC)
 
 
-def _open(path: Path):
+def open_complete(path: Path):
+    """Open a complete MCAP file for reading; an interrupted one is a BagError."""
     if not is_complete(path):
         raise BagError(f"{path} has no summary (the recording was interrupted?); "
                        f"repair it with: twokpi-bag-recover {path.parent}")
@@ -90,7 +91,7 @@ def iter_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iter
     """Messages of a bag in log-time order, optionally only some topics."""
     wanted = list(topics) if topics is not None else None
     for file in bag_files(path):
-        with _open(file) as handle:
+        with open_complete(file) as handle:
             try:
                 reader = make_reader(handle)
                 for schema, channel, message in reader.iter_messages(topics=wanted):
@@ -104,7 +105,7 @@ def read_topics(path: str | Path) -> dict[str, TopicInfo]:
     """Recorded topics with type, offered QoS, type hash and message count."""
     topics: dict[str, TopicInfo] = {}
     for file in bag_files(path):
-        with _open(file) as handle:
+        with open_complete(file) as handle:
             summary = _summary(file, handle)
         for channel_id, channel in summary.channels.items():
             schema = summary.schemas.get(channel.schema_id)
@@ -120,7 +121,7 @@ def time_range(path: str | Path) -> tuple[int, int]:
     """First and last log time of a bag (ns), from the Statistics records."""
     starts, ends = [], []
     for file in bag_files(path):
-        with _open(file) as handle:
+        with open_complete(file) as handle:
             stats = _summary(file, handle).statistics
         if stats.message_count:
             starts.append(stats.message_start_time)

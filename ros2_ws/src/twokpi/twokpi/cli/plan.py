@@ -37,7 +37,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("maneuver", choices=MANEUVERS, metavar="MANEUVER",
                    help=f"one of: {', '.join(MANEUVERS)}")
     p.add_argument("--radius", type=float, default=None, metavar="R",
-                   help="radius of the circle of H in m (default: l_H of the robot)")
+                   help="radius of the circle of H in m (default: l_H of the robot); with "
+                        "R != l_H the circle is centred at (R - l_H) on z, so that S still "
+                        "hangs at O and stands upright at 2(R - l_H)")
     p.add_argument("--hold-time", type=float, default=DEFAULT_HOLD_TIME, metavar="S",
                    help="time held upright in up_hold_down, or still in hold_down/hold_up, "
                         f"in s (default {DEFAULT_HOLD_TIME})")

@@ -7,16 +7,26 @@ the boundary between two cells. The derivator therefore works on the events
 (transition time, boundary angle), not on the quantized angle, which is what keeps the
 speed accurate at very low speed (§6.1):
 
-- the velocity is the slope of a weighted least-squares line through the recent events,
-  with weights exp(−age/τ) (τ = 4 ms, §6.1); at constant speed every event lies on one
-  line, so the slope is exact however far apart the transitions are;
+- the angle is fitted by θ_n + a1 (t − t_n) + a2 (t − t_n)² through the newest event n,
+  weighted least squares on the older ones with weights exp(−age/τ) (τ = 4 ms, §6.1),
+  and the velocity is its derivative at the measurement time. At constant speed every
+  event lies on one line, so the speed is exact however far apart the transitions are;
+  the curvature term removes the lag a line fit has under acceleration (a 4 ms lag
+  doubles the errors of the pendulum loop, shared/notes/pendulum-controller.md);
 - between transitions the speed is bounded by the time since the last one: had the
   joint kept moving at |v| in the direction of that transition it would have crossed
   the next boundary after res/|v|, so |v| < res/(t − t_last). A joint that stops thus
-  sees its speed decay to 0 like 1/t, and a reversal right after a transition (slope
-  against the direction of that transition) reads as 0 until the next event;
-- the angle is the last boundary plus the motion since then, clamped to the count's
-  cell, which is certain.
+  sees its speed decay to 0 like 1/t. A fit that turns back across the boundary just
+  crossed, with no transition to say so, reads as standing still at the boundary;
+- the angle is the last boundary plus the fitted motion since then, clamped to the
+  count's cell, which is certain;
+- the first samples (fewer than two transitions seen) read as the centre of the cell
+  at rest.
+
+Measured (harness/derivator_accuracy.py, 0.000314 rad/count, 4 ms): at a constant
+0.01 rad/s the RMS speed error is ~1e-14 rad/s against 0.026 for the 4 ms finite
+difference of quantized angles; through reversals (0.01 sin 2πt rad/s) 0.0011 against
+0.021; at 10 rad/s ±50 % it is 0.0035 against 0.055.
 """
 
 from __future__ import annotations
@@ -26,7 +36,8 @@ import numpy as np
 #: Events kept per joint; with τ = 4 ms and at most one event per 4 ms measurement the
 #: weight of the oldest is below e^-7.
 HISTORY = 8
-#: Bound on age/τ in the weights, so that a lone old event keeps a (tiny) nonzero weight.
+#: Bound on age/τ in the weights: events far older than τ all weigh e^-30, enough to
+#: keep the fit's 2×2 normal equations well-posed when they are the only ones.
 MAX_AGE_OVER_TAU = 30.0
 
 
@@ -106,10 +117,10 @@ class Derivator:
     def _fit(self, t, a):
         """θ ≈ θ_n + a1·(t − t_n) + a2·(t − t_n)² through the newest event n (exact).
 
-        Weighted least squares on the older events, weights exp(−age/τ) taken relative
-        to the second newest (so the fit depends on the spacing of the events only
-        through ratios). With one older event the fit is the line through both; with
-        more, the curvature term removes the lag of a line fit under acceleration.
+        Weighted least squares on the older events, weights exp(−age/τ) with the age
+        counted from the second newest (the newest is a constraint, not a weight), time
+        scaled by the last interval h so the sums stay of order one. With one older
+        event the fit is the line through both.
         """
         h = t[-1] - t[-2]
         x = (t[:-1] - t[-1]) / h  # x[-1] = −1

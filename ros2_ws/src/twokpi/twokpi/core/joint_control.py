@@ -7,6 +7,12 @@ effort limits and held until the next period. K_i = M_ii/τ_loop with M_ii the n
 inertia seen by joint i, so that each joint alone follows its set-point with the time
 constant τ_loop = 66 ms (§6.1, "manipulator angular speed control time constant").
 
+The reference torque held over [t, t + period) is the plan's at t + period/2, its mean
+over the period to second order (the plan is known ahead): sampled at t, the held
+torque lags the plan by half a period, which doubles the tracking errors against the
+pybullet plant (harness/closed_loop.py: 21 → 12 mm in the swing-up, 14 → 5.5 mm in
+the swing-down).
+
 Without a plan the arm holds a pose: set-point (q_hold − q)/τ_hold (a weak position
 correction, so that it does not drift; zero at the pose) and the nominal gravity torque
 at the held pose as the reference torque.
@@ -15,6 +21,8 @@ at the held pose as the reference torque.
 from __future__ import annotations
 
 import numpy as np
+
+from .reference import Reference
 
 #: Time constant of the velocity loop (s), paper §6.1.
 LOOP_TAU = 0.066
@@ -39,6 +47,11 @@ class JointVelocityController:
         tau = (np.asarray(effort_ref, float)
                + self.gains * (np.asarray(q_dot_set, float) - np.asarray(q_dot, float)))
         return np.clip(tau, -self.effort_limit, self.effort_limit)
+
+
+def held_reference_effort(reference: Reference, t_rel: float, period: float) -> np.ndarray:
+    """τ^r to hold from t_rel for one control period: the plan's at its middle."""
+    return reference.sample(t_rel + 0.5 * period).effort
 
 
 def hold_setpoint(q, q_hold, hold_tau: float = HOLD_TAU) -> np.ndarray:

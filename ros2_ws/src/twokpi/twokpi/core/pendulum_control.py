@@ -65,7 +65,13 @@ def rest_mode(ref: ReferenceSample) -> str:
 
 
 class PendulumController:
-    """The dynamic feedback (ξ, ζ) of §5.2, explicit Euler over each control period.
+    """The dynamic feedback (ξ, ζ) of §5.2, integrated by explicit Euler.
+
+    Call `update` at every measurement (4 ms), not only at the 12 ms control instants
+    that use its set-point: on the reduced model, integrating ξ, ζ with each fresh
+    measurement gives 12 / 17 / 24 mm max |H − H^r| in swing-up / hold / swing-down
+    (the note's prototype figures), against 20 / 30 / 32 mm with one Euler step per
+    12 ms, and 82 mm with three substeps on the same measurement.
 
     `printed` lists deliberately wrong readings of the printed §5.2, for the tests that
     show why the note's reading is needed: "no_pole_flip" (σ_i keep the sign they have
@@ -96,7 +102,7 @@ class PendulumController:
 
     def update(self, dt: float, h, v_h, s, ref: ReferenceSample):
         """V (m/s), the velocity set-point of S, and the diagnostics; then advance ξ, ζ
-        by `dt` (the control period) with the derivatives taken at this instant."""
+        by `dt` (the time to the next call) with the derivatives taken at this instant."""
         h, v_h, s = (np.asarray(x, dtype=float) for x in (h, v_h, s))
         u = (h - s) / np.linalg.norm(h - s)
         v_perp = v_h - (v_h @ u) * u

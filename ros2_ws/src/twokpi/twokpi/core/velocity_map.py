@@ -3,8 +3,9 @@ high-level output, "after a transformation into angular velocity, the velocity
 set-point of the low-level").
 
 q̇_set = q̇^r + J⁺(V − J q̇^r), J = ∂S/∂q_arm at the measured angles and J⁺ its damped
-least-squares inverse (JᵀJ + d²I)⁻¹Jᵀ. Where J is regular this is exactly J⁻¹V, so
-J q̇_set = V; near a singular configuration only the correction V − J q̇^r is damped,
+least-squares inverse (JᵀJ + d²I)⁻¹Jᵀ. Where J is well conditioned this is J⁻¹V up to
+(d/σ_min)² of the correction (σ_min ≥ 0.19 m along the planned manoeuvres: 0.3 %), so
+J q̇_set ≈ V; near a singular configuration only the correction V − J q̇^r is damped,
 not the planned motion q̇^r, which the planner keeps feasible.
 """
 
@@ -12,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-#: Damping d of the least-squares inverse (m): below the smallest singular value of J
-#: anywhere on the planned manoeuvres, so it only acts near a singularity.
+#: Damping d of the least-squares inverse (m): far below the smallest singular value of
+#: J on the planned manoeuvres (0.19 m), so it only acts near a singularity.
 JACOBIAN_DAMPING = 0.01
 
 

@@ -7,10 +7,10 @@ and S is driven by what the low-level loop gives in the real stack, the referenc
 acceleration plus a first-order velocity loop (§5.1, ε = 66 ms):
   S̈ = S̈^r(t) + (V − V_S)/ε,
 with V held for a control period (12 ms) and computed from the measurement taken at
-the same instant. The controller itself integrates ξ, ζ at every measurement (4 ms):
-with the note's prototype figures reproduced that way (about 12 mm in the swing-up, 24
-mm in the swing-down), against 20 mm and 32 mm when it only runs every 12 ms. The manipulator does not exist here; this is where the law is tuned
-and its signs checked before the pybullet plant.
+the same instant. The controller itself integrates ξ, ζ at every measurement (4 ms),
+which reproduces the note's prototype figures (about 12 mm in the swing-up, 24 mm in
+the swing-down; 20 and 32 mm when it only runs every 12 ms). The manipulator does not
+exist here: this is where the law is tuned and its signs checked.
 """
 
 from __future__ import annotations

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from twokpi.core.derivator import Derivator
@@ -16,9 +15,9 @@ from twokpi.core.model import load_robot_model
 from twokpi.nodes.convert import NS, joint_state, stamp_to_ns
 from twokpi.nodes.params import require
 from twokpi.nodes.runner import parse_node_args, spin_node
+from twokpi.nodes.qos import STREAM
 from twokpi_interfaces.msg import EncoderState
 
-RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class DerivatorNode(Node):
@@ -30,8 +29,8 @@ class DerivatorNode(Node):
         self.derivator = Derivator(model.encoder_resolution, tau=tau, clock=model.transition_clock)
         self.last_stamp_ns: int | None = None
         self.rejected = 0
-        self.pub = self.create_publisher(JointState, "/joint_states", RELIABLE)
-        self.create_subscription(EncoderState, "/encoders", self._on_encoders, RELIABLE)
+        self.pub = self.create_publisher(JointState, "/joint_states", STREAM)
+        self.create_subscription(EncoderState, "/encoders", self._on_encoders, STREAM)
 
     def _on_encoders(self, msg: EncoderState) -> None:
         stamp_ns = stamp_to_ns(msg.header.stamp)
@@ -67,7 +66,7 @@ class DerivatorNode(Node):
 
 def main(argv=None) -> int:
     _, rclpy_args = parse_node_args(
-        "twokpi-derivator",
+        "twokpi-derivator", "derivator",
         "Joint angles and velocities from the encoders' counts and transition times "
         "(/encoders → /joint_states).", argv)
     return spin_node(lambda ctx: DerivatorNode(context=ctx), rclpy_args)

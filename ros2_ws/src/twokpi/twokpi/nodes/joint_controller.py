@@ -14,7 +14,6 @@ from collections import OrderedDict
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from twokpi.core.joint_control import JointVelocityController, hold_setpoint, velocity_gains
@@ -22,13 +21,12 @@ from twokpi.core.model import load_robot_model
 from twokpi.core.nominal_dynamics import NominalDynamics, nominal_inertia_diagonal
 from twokpi.nodes.convert import joint_state, seconds_to_ns, stamp_to_ns
 from twokpi.nodes.params import require
-from twokpi.nodes.planner import REFERENCE_QOS
 from twokpi.nodes.reference_track import ReferenceTrack
 from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
 from twokpi.nodes.validation import InputGuard
+from twokpi.nodes.qos import LATCHED, STREAM
 from twokpi_interfaces.msg import ReferenceTrajectory
 
-RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 #: Joint states kept while waiting for the set-point of the same instant.
 BUFFER = 8
 
@@ -62,12 +60,12 @@ class JointControllerNode(Node):
         self.guard_qd = InputGuard(self, "/joint_states", self.names, field="velocity")
         self.guard_set = InputGuard(self, "/joint_velocity_setpoint", self.actuated,
                                     field="velocity")
-        self.pub = self.create_publisher(JointState, "/joint_efforts", RELIABLE)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, RELIABLE)
+        self.pub = self.create_publisher(JointState, "/joint_efforts", STREAM)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM)
         self.create_subscription(JointState, "/joint_velocity_setpoint", self._on_setpoint,
-                                 RELIABLE)
+                                 STREAM)
         self.create_subscription(ReferenceTrajectory, "/reference", self._on_reference,
-                                 REFERENCE_QOS)
+                                 LATCHED)
 
     def _on_reference(self, msg: ReferenceTrajectory) -> None:
         try:
@@ -143,7 +141,7 @@ class JointControllerNode(Node):
 
 def main(argv=None) -> int:
     _, rclpy_args = parse_node_args(
-        "twokpi-joint-controller",
+        "twokpi-joint-controller", "joint_controller",
         "Low-level joint velocity loop (paper §5): /joint_states + /joint_velocity_setpoint "
         "+ /reference → /joint_efforts (τ^r + K(q̇_set − q̇)), every control period.", argv)
     return spin_node(lambda ctx: JointControllerNode(context=ctx), rclpy_args)

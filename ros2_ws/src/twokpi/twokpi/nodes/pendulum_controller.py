@@ -11,20 +11,18 @@ from __future__ import annotations
 
 from geometry_msgs.msg import Vector3
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from twokpi.core.model import load_robot_model
 from twokpi.core.pendulum_loop import PendulumLoop
 from twokpi.nodes.convert import joint_state, ns_to_stamp, seconds_to_ns, stamp_to_ns
 from twokpi.nodes.params import require
-from twokpi.nodes.planner import REFERENCE_QOS
 from twokpi.nodes.reference_track import ReferenceTrack
 from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
 from twokpi.nodes.validation import InputGuard
+from twokpi.nodes.qos import LATCHED, STREAM
 from twokpi_interfaces.msg import PendulumState, ReferenceTrajectory
 
-RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def vector3(v) -> Vector3:
@@ -49,11 +47,11 @@ class PendulumControllerNode(Node):
         self.guard_qd = InputGuard(self, "/joint_states", self.names, field="velocity")
         self.steps = 0
         self.pub_setpoint = self.create_publisher(JointState, "/joint_velocity_setpoint",
-                                                  RELIABLE)
-        self.pub_state = self.create_publisher(PendulumState, "/pendulum_state", RELIABLE)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, RELIABLE)
+                                                  STREAM)
+        self.pub_state = self.create_publisher(PendulumState, "/pendulum_state", STREAM)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM)
         self.create_subscription(ReferenceTrajectory, "/reference", self._on_reference,
-                                 REFERENCE_QOS)
+                                 LATCHED)
 
     def _on_reference(self, msg: ReferenceTrajectory) -> None:
         try:
@@ -97,7 +95,7 @@ class PendulumControllerNode(Node):
 
 def main(argv=None) -> int:
     _, rclpy_args = parse_node_args(
-        "twokpi-pendulum-controller",
+        "twokpi-pendulum-controller", "pendulum_controller",
         "High-level pendulum controller (paper §5.2): /joint_states + /reference → "
         "/joint_velocity_setpoint and /pendulum_state, every control period.", argv)
     return spin_node(lambda ctx: PendulumControllerNode(context=ctx), rclpy_args)

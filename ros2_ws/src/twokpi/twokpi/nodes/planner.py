@@ -8,7 +8,6 @@ is published transient-local, so a controller that starts (or restarts) late get
 from __future__ import annotations
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from twokpi.core.model import load_robot_model
 from twokpi.core.planner.maneuvers import plan
@@ -16,11 +15,10 @@ from twokpi.core.planner.validate import PlanError
 from twokpi.nodes.convert import NS, ns_to_stamp, reference_to_msg, seconds_to_ns
 from twokpi.nodes.params import require
 from twokpi.nodes.runner import parse_node_args, spin_node
+from twokpi.nodes.qos import LATCHED
 from twokpi_interfaces.msg import ReferenceTrajectory
 from twokpi_interfaces.srv import PlanManeuver
 
-REFERENCE_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                           reliability=ReliabilityPolicy.RELIABLE)
 
 
 class PlannerNode(Node):
@@ -32,7 +30,7 @@ class PlannerNode(Node):
         self.side = -1  # the pendulum hangs when the graph starts
         self.running_until_ns = -1
         self.plans_published = 0
-        self.pub = self.create_publisher(ReferenceTrajectory, "/reference", REFERENCE_QOS)
+        self.pub = self.create_publisher(ReferenceTrajectory, "/reference", LATCHED)
         self.create_service(PlanManeuver, "/plan", self._on_plan)
 
     def _now_ns(self) -> int:
@@ -88,7 +86,7 @@ def side(u) -> int:
 
 def main(argv=None) -> int:
     _, rclpy_args = parse_node_args(
-        "twokpi-planner",
+        "twokpi-planner", "planner",
         "Flatness-based manoeuvre planner (paper §4): serves /plan (PlanManeuver) and "
         "publishes the whole reference on /reference.", argv)
     return spin_node(lambda ctx: PlannerNode(context=ctx), rclpy_args)

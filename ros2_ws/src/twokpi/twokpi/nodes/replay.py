@@ -51,8 +51,19 @@ class Replay(Node):
             raise BagError(f"not in {self.bag} (or no messages): {', '.join(unknown)}")
         if not clock:
             wanted.discard(CLOCK_TOPIC)
-        self._topic_pubs = {name: self._publisher(name, recorded[name]) for name in sorted(wanted)}
+        self._topic_pubs = {}
+        for name in sorted(wanted):
+            try:
+                self._topic_pubs[name] = self._publisher(name, recorded[name])
+            except BagError as exc:
+                if topics is not None:
+                    raise
+                # Playing everything: a type that is not installed here is skipped, as
+                # `ros2 bag play` does, rather than refusing the whole bag.
+                self.get_logger().warning(f"skipping {name}: {exc}")
         self.topics = list(self._topic_pubs)
+        if not self.topics:
+            raise BagError(f"nothing to replay from {self.bag}")
         self.start_ns, self.end_ns = time_range(self.bag)
         self.last_time_ns = self.start_ns
         self._clock_pub = None
@@ -74,10 +85,12 @@ class Replay(Node):
             offer = offer_for_recorded([])
         return self.create_publisher(message_class(info.type), topic, to_rclpy(offer))
 
-    def all_matched(self) -> bool:
-        """True once every publisher (the clock's too) has at least one subscriber."""
-        pubs = list(self._topic_pubs.values()) + ([self._clock_pub] if self._clock_pub else [])
-        return all(p.get_subscription_count() > 0 for p in pubs)
+    def all_matched(self, topics: Iterable[str] | None = None) -> bool:
+        """True once every publisher (or those of `topics`) has at least one subscriber."""
+        pubs = dict(self._topic_pubs)
+        if self._clock_pub is not None:
+            pubs[CLOCK_TOPIC] = self._clock_pub
+        return all(pubs[t].get_subscription_count() > 0 for t in (topics or pubs))
 
     def stop(self) -> None:
         """Ask `play()` to return (thread-safe)."""

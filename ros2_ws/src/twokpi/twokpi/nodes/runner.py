@@ -3,17 +3,20 @@
 A node script is `twokpi-<name> [--params-file FILE] [--ros-args ...]`. The graph's
 parameters YAML (twokpi_bringup/config/twokpi.yaml) is loaded first, so that
 `--ros-args -p name:=value` given by the user overrides it, as with `ros2 run`.
-SIGINT and SIGTERM shut the node down cleanly (its `close()` runs).
+SIGINT and SIGTERM shut the node down cleanly, between callbacks (its `close()` runs).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from typing import Callable, Sequence
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
@@ -32,7 +35,7 @@ def default_params_file() -> str:
 
 
 def parse_node_args(
-    prog: str, description: str, argv: Sequence[str] | None = None,
+    prog: str, node_name: str, description: str, argv: Sequence[str] | None = None,
     add_arguments: Callable[[argparse.ArgumentParser], None] | None = None,
 ) -> tuple[argparse.Namespace, list[str]]:
     """Parse the script's own options; return them and the argv to give rclpy.init."""
@@ -50,12 +53,17 @@ def parse_node_args(
     own = remove_ros_args(argv)[1:]
     args = parser.parse_args(own)
     params = args.params_file or default_params_file()
-    ros_args = _user_ros_args(argv)
+    ros_args = _user_ros_args(argv, node_name)
     return args, [argv[0], "--ros-args", "--params-file", params, *ros_args]
 
 
-def _user_ros_args(argv: list[str]) -> list[str]:
-    """The arguments after each --ros-args (up to its closing --), flattened."""
+def _user_ros_args(argv: list[str], node_name: str = "") -> list[str]:
+    """The arguments after each --ros-args (up to its closing --), flattened.
+
+    rcl ranks a node's section of a parameters file above a bare `-p name:=value`
+    (a rule for every node), so a bare override would lose against the YAML. It is
+    therefore qualified with the node's name (after any `-r __node:=` remap).
+    """
     out: list[str] = []
     inside = False
     for arg in argv[1:]:
@@ -65,21 +73,35 @@ def _user_ros_args(argv: list[str]) -> list[str]:
             inside = False
         elif inside:
             out.append(arg)
+    for i, arg in enumerate(out[:-1]):
+        if arg in ("-r", "--remap") and out[i + 1].startswith("__node:="):
+            node_name = out[i + 1].split(":=", 1)[1]
+    if node_name:
+        for i, arg in enumerate(out[:-1]):
+            if arg in ("-p", "--param") and ":" not in out[i + 1].split(":=", 1)[0]:
+                out[i + 1] = f"{node_name}:{out[i + 1]}"
     return out
 
 
 def spin_node(make_node: Callable[[rclpy.context.Context], Node], rclpy_args: list[str]) -> int:
-    """Create the node in a fresh context and spin it until SIGINT/SIGTERM; 0 on clean exit."""
+    """Create the node in a fresh context and spin it until SIGINT/SIGTERM; 0 on clean exit.
+
+    The signals only set a flag that is checked between callbacks, so a callback is
+    never cut in half (the simulator publishes /clock and /encoders of one instant
+    together, the recorder finishes the message it is writing).
+    """
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
     context = rclpy.context.Context()
-    rclpy.init(args=rclpy_args, context=context, signal_handler_options=SignalHandlerOptions.ALL)
+    rclpy.init(args=rclpy_args, context=context, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = make_node(context)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
     except ConfigError as err:
         print(f"{rclpy_args[0]}: {err}", file=sys.stderr)
         return 2
@@ -88,9 +110,19 @@ def spin_node(make_node: Callable[[rclpy.context.Context], Node], rclpy_args: li
             close = getattr(node, "close", None)
             if close:
                 close()
+            flush_publishers(node)
             node.destroy_node()
         context.try_shutdown()
     return 0
+
+
+def flush_publishers(node: Node, timeout: float = 1.0) -> None:
+    """Wait until every reliable subscriber has the node's last messages (or `timeout`)."""
+    for publisher in node.publishers:
+        try:
+            publisher.wait_for_all_acked(Duration(seconds=timeout))
+        except Exception:  # a best-effort or already finalised publisher has nothing to wait for
+            continue
 
 
 class ConfigError(ValueError):

@@ -11,6 +11,10 @@ Two modes (parameter `mode`):
   the CPU allows. A command that does not come within `lockstep_timeout` wall seconds
   is logged and the last one is held, so a missing controller cannot hang the graph.
 - realtime: a wall-clock timer paces the physics; whatever command has arrived is used.
+
+Physics starts once the control chain is connected (`wait_for_controller`) and, with
+`start_paused`, once someone calls `/sim/start` (std_srvs/Trigger): the graph script
+does so when every node, the recorder included, has subscribed to every topic.
 """
 
 from __future__ import annotations
@@ -23,10 +27,10 @@ from geometry_msgs.msg import TransformStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
 from tf2_msgs.msg import TFMessage
 from twokpi.core.model import load_robot_model
@@ -34,12 +38,10 @@ from twokpi.nodes.convert import joint_state, ns_to_stamp, seconds_to_ns, stamp_
 from twokpi.nodes.params import require
 from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
 from twokpi.nodes.validation import InputGuard
+from twokpi.nodes.qos import LATCHED, STREAM
 from twokpi.sim.plant import PybulletPlant
 from twokpi_interfaces.msg import EncoderState
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
-                     reliability=ReliabilityPolicy.RELIABLE)
-RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class SimNode(Node):
@@ -55,6 +57,7 @@ class SimNode(Node):
         control = require(self, "control_period", float, "lockstep wait period (s)")
         self.lockstep_timeout = require(self, "lockstep_timeout", float, "wall s")
         self.wait_for_controller = require(self, "wait_for_controller", bool)
+        self.paused = require(self, "start_paused", bool, "wait for /sim/start")
         tf_period = require(self, "tf_period", float, "s between /tf messages")
         initial_phi = require(self, "initial_phi", list, "Cardan angles at start (rad)")
         mass_scale = require(self, "mass_scale", float, "manipulator mass factor")
@@ -83,14 +86,15 @@ class SimNode(Node):
         self.actuated = list(self.model.actuated_names)
         self.resolution = np.asarray(self.model.encoder_resolution, dtype=float)
 
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", RELIABLE)
-        self.pub_encoders = self.create_publisher(EncoderState, "/encoders", RELIABLE)
-        self.pub_truth = self.create_publisher(JointState, "/ground_truth/joint_states", RELIABLE)
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", STREAM)
+        self.pub_encoders = self.create_publisher(EncoderState, "/encoders", STREAM)
+        self.pub_truth = self.create_publisher(JointState, "/ground_truth/joint_states", STREAM)
         self.pub_tf = self.create_publisher(TFMessage, "/tf", 10)
         self.pub_description = self.create_publisher(String, "/robot_description", LATCHED)
         self.pub_description.publish(String(data=self.model.urdf_text))
         self.guard = InputGuard(self, "joint_efforts", self.actuated, field="effort")
-        self.create_subscription(JointState, "/joint_efforts", self._on_effort, RELIABLE)
+        self.create_subscription(JointState, "/joint_efforts", self._on_effort, STREAM)
+        self.create_service(Trigger, "/sim/start", self._on_start)
 
         self.t_ns = 0
         self.measurement_index = 0
@@ -119,8 +123,14 @@ class SimNode(Node):
                 and self.count_publishers("/joint_velocity_setpoint") > 0
                 and self.count_publishers("/joint_efforts") > 0)
 
+    def _on_start(self, request, response: Trigger.Response) -> Trigger.Response:
+        response.success = self.paused
+        response.message = "starting" if self.paused else "already started"
+        self.paused = False
+        return response
+
     def _maybe_start(self) -> None:
-        if self.wait_for_controller and not self._controller_connected():
+        if self.paused or (self.wait_for_controller and not self._controller_connected()):
             return
         self._start_timer.cancel()
         self.started = True
@@ -227,7 +237,7 @@ class SimNode(Node):
 
 def main(argv=None) -> int:
     _, rclpy_args = parse_node_args(
-        "twokpi-sim",
+        "twokpi-sim", "sim",
         "The 2kπ robot in pybullet: publishes /clock, /encoders, /tf, /robot_description "
         "and /ground_truth/joint_states; applies /joint_efforts.", argv)
     return spin_node(lambda ctx: SimNode(context=ctx), rclpy_args)

@@ -12,15 +12,14 @@ from typing import Callable
 
 import numpy as np
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from twokpi.analysis.outcome import Outcome, swing_time_of
 from twokpi.nodes.convert import NS, stamp_to_ns
+from twokpi.nodes.qos import STREAM
 from twokpi_interfaces.msg import PendulumState
 from twokpi_interfaces.srv import PlanManeuver
 
-RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class SwingClient(Node):
@@ -30,8 +29,8 @@ class SwingClient(Node):
         self.settle_time = settle_time
         self.progress = progress or (lambda line: None)
         self.client = self.create_client(PlanManeuver, "/plan")
-        self.create_subscription(PendulumState, "/pendulum_state", self._on_state, RELIABLE)
-        self.create_subscription(JointState, "/joint_efforts", self._on_effort, RELIABLE)
+        self.create_subscription(PendulumState, "/pendulum_state", self._on_state, STREAM)
+        self.create_subscription(JointState, "/joint_efforts", self._on_effort, STREAM)
         self.future = None
         self.response: PlanManeuver.Response | None = None
         self.outcome: Outcome | None = None
@@ -40,6 +39,10 @@ class SwingClient(Node):
         self.done = False
         self.aborted = ""
         self._next_progress = 0.0
+        # Messages that arrive between the request and its answer: the manoeuvre may
+        # already have started by then (a lockstep simulator runs ahead of wall time).
+        self._early_states: list[PendulumState] = []
+        self._early_efforts: list[JointState] = []
 
     def request(self, maneuver: str, radius: float = 0.0, hold_time: float = 0.0,
                 start_delay: float = 0.0):
@@ -60,11 +63,22 @@ class SwingClient(Node):
         duration = self.response.duration
         swing_time = swing_time_of(self.maneuver, duration, self.hold_time)
         self.outcome = Outcome(self.maneuver, swing_time, self.hold_time, duration)
+        for msg in self._early_efforts:
+            self._on_effort(msg)
+        for msg in self._early_states:
+            self._on_state(msg)
+        self._early_states, self._early_efforts = [], []
 
     def _tracking(self, stamp_ns: int) -> bool:
         return self.outcome is not None and not self.done and stamp_ns >= self.start_ns
 
+    def _waiting_for_answer(self) -> bool:
+        return self.future is not None and self.response is None
+
     def _on_state(self, msg: PendulumState) -> None:
+        if self._waiting_for_answer():
+            self._early_states.append(msg)
+            return
         stamp_ns = stamp_to_ns(msg.header.stamp)
         if not self._tracking(stamp_ns):
             return
@@ -85,7 +99,9 @@ class SwingClient(Node):
             self.done = True
 
     def _on_effort(self, msg: JointState) -> None:
-        if self._tracking(stamp_to_ns(msg.header.stamp)):
+        if self._waiting_for_answer():
+            self._early_efforts.append(msg)
+        elif self._tracking(stamp_to_ns(msg.header.stamp)):
             self.outcome.add_torque(np.asarray(msg.effort))
 
     def summary(self) -> dict:

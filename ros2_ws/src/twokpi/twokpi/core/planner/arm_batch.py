@@ -16,8 +16,9 @@ from ..model import RobotModel
 
 #: Samples between two exact (analytic) IK solutions seeding the batched Newton IK.
 IK_SEED_STRIDE = 16
-#: Newton iterations of the batched IK, and the residual |FK(θ) − S| it must reach (m).
-IK_ITERATIONS = 6
+#: Most Newton iterations of the batched IK (3 suffice from the seeds), and the
+#: residual of each coordinate of FK(θ) − S it must reach (m).
+IK_ITERATIONS = 8
 IK_TOLERANCE = 1e-12
 
 
@@ -32,11 +33,10 @@ class ArmFrames:
     r_c: np.ndarray
 
 
-def _rotations(axis: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    # Rodrigues on a batch of angles about one axis: I + sin q K + (1 − cos q) K².
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return (np.eye(3) + np.sin(angles)[:, None, None] * k
-            + (1.0 - np.cos(angles))[:, None, None] * (k @ k))
+def _times(a: np.ndarray, m: np.ndarray) -> np.ndarray:
+    # (N, 3, 3) @ (3, 3) or (N, 3, 3) @ (3,) as one matrix product (numpy's broadcast
+    # matmul over many small matrices is ten times slower).
+    return (a.reshape(-1, 3) @ m).reshape(a.shape[:-1] + m.shape[1:])
 
 
 def arm_frames(model: RobotModel, q_arm: np.ndarray) -> ArmFrames:
@@ -45,19 +45,30 @@ def arm_frames(model: RobotModel, q_arm: np.ndarray) -> ArmFrames:
     rot, pos = np.broadcast_to(np.eye(3), (n, 3, 3)), np.zeros((n, 3))
     axes, points = [], []
     for i, joint in enumerate(model.chain[:3]):
-        pos = pos + rot @ joint.origin_xyz
-        rot = rot @ joint.origin_rot
-        axes.append(rot @ joint.axis)
+        pos = pos + _times(rot, joint.origin_xyz)
+        rot = _times(rot, joint.origin_rot)
+        axes.append(_times(rot, joint.axis))
         points.append(pos)
-        rot = rot @ _rotations(joint.axis, q_arm[:, i])
+        # rot·R(axis, q) by Rodrigues: rot + sin q·rot K + (1 − cos q)·rot K²
+        a = joint.axis
+        k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+        q = q_arm[:, i, None, None]
+        rot = rot + np.sin(q) * _times(rot, k) + (1.0 - np.cos(q)) * _times(rot, k @ k)
     cardan = model.chain[3]
     return ArmFrames(np.stack(axes, axis=1), np.stack(points, axis=1),
-                     pos + rot @ cardan.origin_xyz, rot @ cardan.origin_rot)
+                     pos + _times(rot, cardan.origin_xyz), _times(rot, cardan.origin_rot))
 
 
 def jacobian(f: ArmFrames) -> np.ndarray:
     """dS/dθ, shape (N, 3, 3): column i is a_i × (S − p_i)."""
     return np.swapaxes(np.cross(f.axes, f.s[:, None, :] - f.points), 1, 2)
+
+
+def inverse_jacobian(jac: np.ndarray) -> np.ndarray:
+    """J⁻¹ of each (3, 3) matrix, from the cross products of its columns (adjugate)."""
+    a, b, c = jac[:, :, 0], jac[:, :, 1], jac[:, :, 2]
+    rows = np.stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)], axis=1)
+    return rows / np.sum(a * rows[:, 0], axis=1)[:, None, None]
 
 
 def _parent_angular_velocities(f: ArmFrames, qd: np.ndarray) -> np.ndarray:
@@ -96,18 +107,32 @@ def inverse_s(model: RobotModel, s: np.ndarray) -> tuple[np.ndarray, int]:
     Every IK_SEED_STRIDE-th row (and the last) is solved exactly by
     kinematics.inverse_s (elbow branch of q_rest, each from the previous), the rows
     between are seeded by linear interpolation and refined by batched Newton steps.
-    Returns (θ, -1) on success, or (θ, k) with k the first row not reached; raises
-    ValueError (from kinematics.inverse_s) if a seed row is out of reach.
+    Returns (θ, -1) on success, or (θ, k) with k the first row out of reach.
     """
     seeds = np.unique(np.append(np.arange(0, len(s), IK_SEED_STRIDE), len(s) - 1))
     q_seed, guess = np.empty((len(seeds), 3)), model.q_rest
     for k, row in enumerate(seeds):
-        q_seed[k] = guess = kin.inverse_s(model, s[row], q_guess=guess)
+        try:
+            q_seed[k] = guess = kin.inverse_s(model, s[row], q_guess=guess)
+        except ValueError:
+            return np.empty((0, 3)), _first_unreachable(model, s, seeds[max(k - 1, 0)], row)
     rows = np.arange(len(s))
     q = np.column_stack([np.interp(rows, seeds, q_seed[:, i]) for i in range(3)])
     for _ in range(IK_ITERATIONS):
         f = arm_frames(model, q)
-        q = q + np.linalg.solve(jacobian(f), (s - f.s)[:, :, None])[:, :, 0]
-    residual = np.linalg.norm(arm_frames(model, q).s - s, axis=1)
-    bad = ~(residual < IK_TOLERANCE)
+        error = s - f.s
+        if np.abs(error).max() < IK_TOLERANCE:
+            return q, -1
+        q = q + np.einsum("nij,nj->ni", inverse_jacobian(jacobian(f)), error)
+    bad = ~(np.abs(arm_frames(model, q).s - s).max(axis=1) < IK_TOLERANCE)
     return q, int(np.argmax(bad)) if np.any(bad) else -1
+
+
+def _first_unreachable(model: RobotModel, s: np.ndarray, start: int, stop: int) -> int:
+    # The first row in [start, stop] that kinematics.inverse_s rejects (stop does).
+    for row in range(start, stop):
+        try:
+            kin.inverse_s(model, s[row])
+        except ValueError:
+            return row
+    return stop

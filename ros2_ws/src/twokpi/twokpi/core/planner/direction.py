@@ -1,11 +1,12 @@
 """The pendulum direction u from the flat output, smooth through free fall (§3-4).
 
-u is the unit vector from S to H, colinear with w = V̇_H − g (§3). Away from a crossing
-u = b·sign(t − t_c)·w/|w|, with b = +1 on a swing up (u = −w/|w| hanging before t_c,
-+w/|w| upright after) and b = −1 on a swing down. At t_c, w = 0 (free fall) and the
-formula is 0/0; there w(t_c + τ) = τ·v(τ), v(τ) = Σ_k τ^(k−1) D_k / k! with
+u is the unit vector from S to H, colinear with w = V̇_H − g (§3). Hanging at rest
+w = +9.81 k and u = −k, so u = −w/|w| on the hanging side and +w/|w| upright (the
+printed §3 has these two signs swapped). Away from a crossing u = b·sign(t − t_c)·w/|w|,
+with b = +1 on a swing up and b = −1 on a swing down. At t_c, w = 0 (free fall) and
+the formula is 0/0; there w(t_c + τ) = τ·v(τ), v(τ) = Σ_k τ^(k−1) D_k / k! with
 D_k = H^(k+2)(t_c), so u = b·v/|v| is smooth (§4, "by Taylor's theorem"). Inside the
-window |τ| < CROSSING_WINDOW the series is used, outside the direct formula.
+window |τ| < CROSSING_WINDOW·T the series is used, outside the direct formula.
 """
 
 from __future__ import annotations
@@ -16,10 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Half-width of the Taylor window around t_c (s). Wide enough that the direct
-#: formula's cancellation in V̇_H − g costs < 1e-9 on ü at the edge, narrow enough
-#: that CROSSING_TERMS terms of the series reach round-off there.
-CROSSING_WINDOW = 0.02
+#: Half-width of the Taylor window around t_c, as a fraction of the swing time T
+#: (0.02 s for T = 1.238 s; both errors below scale with τ/T, so this holds for any r).
+#: Wide enough that the direct formula's cancellation in V̇_H − g costs < 1e-10 on ü at
+#: the edge, narrow enough that CROSSING_TERMS terms of the series reach round-off there.
+CROSSING_WINDOW = 0.016
 #: Number of Taylor coefficients D_1..D_K of w at t_c (needs H up to order K + 2).
 CROSSING_TERMS = 14
 
@@ -60,15 +62,16 @@ def crossing_series(tau: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 @dataclass(frozen=True)
 class Crossing:
-    """A free-fall instant t_c and the Taylor coefficients D_k = H^(k+2)(t_c) (§4)."""
+    """A free-fall instant t_c, the Taylor coefficients D_k = H^(k+2)(t_c) (§4), and the
+    half-width (s) of the window where the series replaces the direct formula."""
 
     t_c: float
     d: np.ndarray
+    window: float
 
 
 def pendulum_direction(t: np.ndarray, w: np.ndarray, w_d1: np.ndarray, w_d2: np.ndarray,
-                       initial_side: int, crossings: Sequence[Crossing],
-                       window: float = CROSSING_WINDOW
+                       initial_side: int, crossings: Sequence[Crossing]
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """u, u̇, ü along a manoeuvre from w = V̇_H − g and its two derivatives (§3-4).
 
@@ -82,7 +85,7 @@ def pendulum_direction(t: np.ndarray, w: np.ndarray, w_d1: np.ndarray, w_d2: np.
     u, u_d1, u_d2 = (np.empty((len(t), 3)) for _ in range(3))
     far = np.ones(len(t), dtype=bool)
     for k, c in enumerate(crossings):
-        near = np.abs(t - c.t_c) < window
+        near = np.abs(t - c.t_c) < c.window
         far &= ~near
         if np.any(near):
             b = initial_side * (-1.0) ** (k + 1)  # the side just after crossing k

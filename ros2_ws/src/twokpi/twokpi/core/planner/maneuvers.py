@@ -29,6 +29,8 @@ from .validate import (check_finite, check_limit, check_range, check_request,
 DEFAULT_SAMPLE_PERIOD = 0.002
 #: Time held upright in up_hold_down, or still in hold_down / hold_up (s).
 DEFAULT_HOLD_TIME = 3.0
+#: The manoeuvres that use hold_time (the swings ignore it).
+HOLDING = ("up_hold_down", "hold_down", "hold_up")
 
 
 def build_timeline(maneuver: str, radius: float, hold_time: float, sample_period: float,
@@ -92,7 +94,7 @@ def plan(maneuver: str, radius: float | None = None, hold_time: float = DEFAULT_
                           "swing_time": timeline.swing_time,
                           "circle_centre": timeline.centre.tolist(),
                           "start_delay": float(start_delay),
-                          "hold_time": float(hold_time),
+                          "hold_time": float(hold_time) if maneuver in HOLDING else 0.0,
                           "peak_h_acceleration": float(a_h.max()),
                           "max_passive_torque": float(np.abs(torques[:, n_act:]).max(initial=0.0)),
                       })

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .direction import CROSSING_TERMS, Crossing
+from .direction import CROSSING_TERMS, CROSSING_WINDOW, Crossing
 from .flat_output import crossing_s, swing_up_derivatives
 
 #: Segment kinds: which side u is on at the start and at the end (−1 hanging, +1 upright).
@@ -28,6 +28,7 @@ class Segment:
 
     @property
     def end(self) -> float:
+        """Time at which the segment ends (s)."""
         return self.start + self.duration
 
 
@@ -45,10 +46,12 @@ class Timeline:
 
     @property
     def duration(self) -> float:
+        """Total duration of the manoeuvre (s)."""
         return self.segments[-1].end
 
     @property
     def initial_side(self) -> int:
+        """−1 if the pendulum starts hanging, +1 if it starts upright."""
         return SIDES[self.segments[0].kind][0]
 
     def crossing_times(self) -> tuple[float, ...]:
@@ -62,12 +65,13 @@ class Timeline:
         """H^(n)(t) for n = 0..order, shape (order + 1, len(t), 3) (§4).
 
         A time on a junction belongs to the later segment; both agree there to order 4.
+        Times past the end (by round-off of the grid) hold the final rest.
         """
         t = np.asarray(t, dtype=float)
         h = np.zeros((order + 1, len(t), 3))
         for k, seg in enumerate(self.segments):
             last = k == len(self.segments) - 1
-            mask = (t >= seg.start) & ((t <= seg.end) if last else (t < seg.end))
+            mask = (t >= seg.start) & (last | (t < seg.end))
             if not np.any(mask):
                 continue
             tau = np.clip(t[mask] - seg.start, 0.0, seg.duration)
@@ -87,5 +91,6 @@ class Timeline:
         out = []
         for t_c in self.crossing_times():
             h = self.h_derivatives(np.array([t_c]), terms + 2)
-            out.append(Crossing(t_c=t_c, d=h[3:, 0, :].copy()))
+            out.append(Crossing(t_c=t_c, d=h[3:, 0, :].copy(),
+                                window=CROSSING_WINDOW * self.swing_time))
         return tuple(out)

@@ -8,22 +8,30 @@ out torque-free: that checks H, u, S and the joint derivatives for consistency.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import functools
 import os
+import sys
 from collections.abc import Iterator, Sequence
 
 import numpy as np
-import pybullet
+
+from ...sim.quiet_pybullet import import_pybullet
+
+# without its build-time line on stderr, which would break the CLI's one-line errors
+pybullet = import_pybullet()
 
 
 @contextlib.contextmanager
 def _quiet_stdout() -> Iterator[None]:
     """Silence the C-level stdout: pybullet's URDF warnings would corrupt `--json` output."""
+    sys.stdout.flush()
     saved = os.dup(1)
     try:
         with open(os.devnull, "w") as null:
             os.dup2(null.fileno(), 1)
             yield
+            ctypes.CDLL(None).fflush(None)  # C's buffered output goes while still silenced
     finally:
         os.dup2(saved, 1)
         os.close(saved)
@@ -53,16 +61,17 @@ class InverseDynamics:
         """Joint torques, shape (N, n_joints) in joint_names order, for each sample (§3).
 
         Python lists, not numpy arrays, go to pybullet (numpy arrays have crashed it).
-        Identical samples (a hold at rest) are computed once.
+        A sample equal to the one before (a hold at rest) reuses its torques.
         """
         state = np.hstack([q[:, self._order], q_d1[:, self._order], q_d2[:, self._order]])
-        unique, inverse = np.unique(state, axis=0, return_inverse=True)
+        new = np.ones(len(state), dtype=bool)
+        new[1:] = np.any(state[1:] != state[:-1], axis=1)
         n = len(self._order)
         tau = np.array([pybullet.calculateInverseDynamics(
             self._body, row[:n].tolist(), row[n:2 * n].tolist(), row[2 * n:].tolist(),
-            physicsClientId=self._cid) for row in unique])
+            physicsClientId=self._cid) for row in state[new]])
         out = np.empty_like(q)
-        out[:, self._order] = tau[inverse.ravel()]
+        out[:, self._order] = tau[np.cumsum(new) - 1]
         return out
 
 

@@ -15,6 +15,8 @@ import numpy as np
 MANEUVERS = ("swing_up", "swing_down", "up_hold_down", "hold_down", "hold_up")
 #: A plan longer than this many samples is refused (memory, and a typo in hold_time).
 MAX_SAMPLES = 1_000_000
+#: Coarsest grid accepted (s): a 1.2 s swing needs tens of samples to be followed.
+MAX_SAMPLE_PERIOD = 0.05
 
 
 class PlanError(ValueError):
@@ -44,8 +46,9 @@ def check_request(maneuver: str, radius: float, hold_time: float, start_delay: f
         raise PlanError(f"{maneuver} needs a hold_time > 0 s")
     if _finite("start_delay", start_delay) < 0.0:
         raise PlanError(f"start_delay must be >= 0 s, got {start_delay} s")
-    if _finite("sample_period", sample_period) <= 0.0:
-        raise PlanError(f"sample_period must be > 0 s, got {sample_period} s")
+    if not 0.0 < _finite("sample_period", sample_period) <= MAX_SAMPLE_PERIOD:
+        raise PlanError(f"sample_period must be > 0 s and <= {MAX_SAMPLE_PERIOD} s, "
+                        f"got {sample_period} s")
 
 
 def check_sample_count(duration: float, sample_period: float) -> None:

@@ -1,0 +1,106 @@
+"""The pure control modules against the pybullet plant, with no ROS transport.
+
+The order of the real graph (design.md, paper §6.1), on sim time:
+- physics every 1 ms; encoders read every 4 ms → derivator → joint angles and speeds;
+- at every measurement the pendulum controller integrates ξ, ζ from H, V_H, S (through
+  the kinematics and l_H) and gives the Cartesian set-point V;
+- every 12 ms the joint velocity set-points (J⁺ with the reference joint speeds as
+  feedforward) and the torques τ^r + K(q̇_set − q̇) are computed from that instant's
+  measurement and applied at once, held until the next control instant, with τ^r
+  taken at the middle of that period (core/joint_control.held_reference_effort).
+The controllers keep the nominal model whatever the plant's mass_scale.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.derivator import Derivator
+from ..core.joint_control import (JointVelocityController, held_reference_effort,
+                                  velocity_gains)
+from ..core.kinematics import (cardan_angles, forward_s, inverse_s, jacobian_s,
+                               oscillation_centre_velocity, pendulum_direction)
+from ..core.model import RobotModel, load_robot_model
+from ..core.nominal_dynamics import nominal_inertia_diagonal
+from ..core.pendulum_control import PAPER_TAU, PendulumController
+from ..core.reference import Reference
+from ..core.velocity_map import joint_velocity_setpoint
+from ..sim.plant import PybulletPlant
+from .log import ManeuverLog
+from .reduced import tilted_down
+
+
+def _h_v_h_s(model: RobotModel, q5, qd5):
+    s = forward_s(model, q5[:3])
+    h = s + model.l_h * pendulum_direction(model, q5[:3], q5[3:])
+    return h, oscillation_centre_velocity(model, q5, qd5), s
+
+
+def run_maneuver(reference: Reference, *, model: RobotModel | None = None,
+                 initial_tilt=(0.0, 0.0), initial_phi=None,
+                 initial_arm_offset=(0.0, 0.0, 0.0),
+                 plant_kwargs: dict | None = None, t_before: float = 0.5,
+                 t_after: float = 1.0, tau=PAPER_TAU, derivator_tau: float = 0.004,
+                 control_period: float = 0.012, physics_dt: float = 0.001,
+                 loop_tau: float = 0.066) -> ManeuverLog:
+    """Rest for t_before, the manoeuvre, rest for t_after; one log row per control instant.
+
+    The arm starts with S displaced by `initial_arm_offset` (m) from the reference's
+    rest position, the pendulum hanging tilted by `initial_tilt` = (towards +x, in the
+    plane of the swing; towards +y, out of it) in rad, or at the Cardan angles
+    `initial_phi` if given; all at rest. In the log, H and u are the plant's true
+    state (ground truth) and extra["h_measured"] what the controller saw; V_H is the
+    measured one.
+    """
+    model = model or load_robot_model()
+    n_act = len(model.actuated_names)
+    ref0 = reference.sample(-t_before)
+    arm0 = inverse_s(model, ref0.s + np.asarray(initial_arm_offset, float), ref0.q[:n_act])
+    if initial_phi is None:
+        initial_phi = cardan_angles(model, arm0, tilted_down(*initial_tilt))
+    plant = PybulletPlant(model, physics_dt, initial_arm=arm0, initial_phi=initial_phi,
+                          **(plant_kwargs or {}))
+    derivator = Derivator(model.encoder_resolution, tau=derivator_tau,
+                          clock=model.transition_clock)
+    pendulum = PendulumController(model.l_h, model.g, tau)
+    gains = velocity_gains(nominal_inertia_diagonal(model)[:n_act], loop_tau)
+    joints = JointVelocityController(gains, model.effort_limit)
+    n_meas = int(round(model.measurement_period / physics_dt))
+    n_ctrl = int(round(control_period / model.measurement_period))
+    n_total = int(np.ceil((t_before + reference.duration + t_after) / model.measurement_period))
+    keys = ("t", "h", "h_ref", "v_h", "v_h_ref", "u", "xi", "zeta", "v_set", "h_measured",
+            "torque", "q_dot", "q_dot_set", "q_dot_true", "q_true")
+    rows = {k: [] for k in keys}
+    try:
+        for k in range(n_total + 1):
+            t_rel = plant.time - t_before
+            r = plant.encoders()
+            q, qd = derivator.update(plant.time, r.counts, r.last_transition, r.last_direction)
+            h, v_h, s = _h_v_h_s(model, q, qd)
+            ref = reference.sample(t_rel)
+            v_set, diag = pendulum.update(model.measurement_period, h, v_h, s, ref)
+            if k % n_ctrl == 0:
+                qd_set = joint_velocity_setpoint(jacobian_s(model, q[:n_act]), v_set,
+                                                 ref.q_d1[:n_act])
+                effort_ref = held_reference_effort(reference, t_rel, control_period)
+                tau_cmd = joints.torque(qd[:n_act], qd_set, effort_ref)
+                plant.set_torques(tau_cmd)
+                q_t, qd_t = plant.true_state()
+                u_t = pendulum_direction(model, q_t[:n_act], q_t[n_act:])
+                h_t = forward_s(model, q_t[:n_act]) + model.l_h * u_t
+                for key, val in (("t", t_rel), ("h", h_t), ("h_ref", ref.h), ("v_h", v_h),
+                                 ("v_h_ref", ref.h_d1), ("u", u_t), ("xi", diag.xi),
+                                 ("zeta", diag.zeta), ("v_set", v_set), ("h_measured", h),
+                                 ("torque", plant.applied_torques), ("q_dot", qd),
+                                 ("q_dot_set", qd_set), ("q_dot_true", qd_t), ("q_true", q_t)):
+                    rows[key].append(val)
+                if not np.all(np.isfinite(h_t)) or np.linalg.norm(h_t - ref.h) > 1.0:
+                    break  # lost: the log ends here and says so
+            plant.advance(n_meas)
+    finally:
+        plant.close()
+    arr = {k: np.array(v) for k, v in rows.items()}
+    return ManeuverLog(reference=reference, t=arr.pop("t"), h=arr.pop("h"),
+                       h_ref=arr.pop("h_ref"), v_h=arr.pop("v_h"), v_h_ref=arr.pop("v_h_ref"),
+                       u=arr.pop("u"), xi=arr.pop("xi"), zeta=arr.pop("zeta"),
+                       v_set=arr.pop("v_set"), extra=arr)

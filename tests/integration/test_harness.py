@@ -1,0 +1,64 @@
+"""The control stack against the pybullet plant, no ROS (harness/closed_loop.py).
+
+Paper parameters (§6.1): derivator 4 ms, controllers every 12 ms, 66 ms velocity loop,
+σ = 150, 225, 675 ms. Fig. 3: swing up, 3 s upright, swing down.
+"""
+
+import numpy as np
+import pytest
+
+from twokpi.core.planner.maneuvers import plan
+from twokpi.harness.closed_loop import run_maneuver
+
+FIVE_DEG = np.radians(5.0)
+
+
+@pytest.fixture(scope="module")
+def up_hold_down():
+    return plan("up_hold_down", hold_time=3.0)
+
+
+@pytest.fixture(scope="module")
+def swing_up():
+    return plan("swing_up")
+
+
+def assert_success(summary):
+    assert summary["finite"]
+    assert summary["max_angle_hold_deg"] < 2.0          # within 2° of upright in the hold
+    assert summary["final_angle_from_hanging_deg"] < 2.0
+
+
+def test_up_hold_down_nominal(up_hold_down):
+    s = run_maneuver(up_hold_down).summary()
+    assert_success(s)
+    # measured: 12 mm swing-up, 13 mm hold, 5.5 mm swing-down, 0.5° hold, 0.02° end
+    assert s["max_error_swing_up"] < 0.02
+    assert s["max_error_swing_down"] < 0.012
+    assert s["final_angle_from_hanging_deg"] < 0.2
+
+
+@pytest.mark.parametrize("tilt, offset", [
+    ((FIVE_DEG, 0.0), (0.02, 0.0, 0.0)),   # in the vertical plane of the swing
+    ((0.0, FIVE_DEG), (0.0, 0.02, 0.0)),   # out of it
+])
+def test_up_hold_down_from_an_offset_start(up_hold_down, tilt, offset):
+    s = run_maneuver(up_hold_down, initial_tilt=tilt, initial_arm_offset=offset).summary()
+    assert_success(s)
+    # measured: 31 / 25 mm in the swing-up (from 50 mm at the start), ≤ 10 mm down
+    assert s["max_error_swing_up"] < 0.045
+    assert s["max_error_swing_down"] < 0.02
+
+
+# Manipulator masses scaled in the plant only (the controllers keep the nominal model).
+# Swept: upright within 2° over the last 0.5 s of a 1 s rest after the swing-up from
+# 0.75 to 1.45 (fails at 0.7: 2.2°, and 1.5: 2.3°); |H − H^r| grows about 6 cm per 10 %
+# of mass error, from the proportional loop's static velocity error under the
+# unmodelled weight.
+@pytest.mark.parametrize("mass_scale", [0.75, 1.45])
+def test_swing_up_with_a_wrong_manipulator_mass(swing_up, mass_scale):
+    log = run_maneuver(swing_up, plant_kwargs={"mass_scale": mass_scale}, t_after=1.0)
+    assert log.summary()["finite"]
+    assert log.t[-1] > swing_up.duration + 0.9
+    late = log.t > log.t[-1] - 0.5
+    assert np.degrees(np.max(log.angle_from_up[late])) < 2.0

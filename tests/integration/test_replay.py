@@ -1,0 +1,111 @@
+"""The replay node plays a bag to real subscribers: same messages, same order, /clock."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+from bag_domain import own_domain, own_executor  # noqa: F401 (fixtures)
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from twokpi.bag.mcap_writer import BagWriter
+from twokpi.bag.qos import QosProfile
+from twokpi.nodes.replay import Replay
+
+pytestmark = pytest.mark.ros
+
+T0 = 5 * 10**9
+PERIOD = 4_000_000  # 4 ms between recorded joint states
+N = 100
+RATE = 4.0
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _clock(ns: int) -> Clock:
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = divmod(ns, 10**9)
+    return msg
+
+
+def _write_bag(path, with_clock: bool):
+    with BagWriter(path, serialize=serialize_message) as writer:
+        writer.add_topic("/joint_states", "sensor_msgs/msg/JointState", [QosProfile()])
+        writer.add_topic("/robot_description", "std_msgs/msg/String",
+                         [QosProfile(depth=1, durability="transient_local")])
+        if with_clock:
+            writer.add_topic("/clock", "rosgraph_msgs/msg/Clock", [QosProfile()])
+        writer.write_message("/robot_description", String(data="<robot/>"), T0)
+        for i in range(N):
+            msg = JointState()
+            msg.position = [float(i)]
+            if with_clock:
+                writer.write_message("/clock", _clock(T0 + i * PERIOD), T0 + i * PERIOD)
+            writer.write_message("/joint_states", msg, T0 + i * PERIOD + 1)
+    return path
+
+
+class Listener:
+    """Collects what the replay publishes."""
+
+    def __init__(self, executor):
+        self.node = executor.add(Node("listener", context=executor.context))
+        self.positions: list[float] = []
+        self.clocks: list[int] = []
+        self.descriptions: list[str] = []
+        self.node.create_subscription(JointState, "/joint_states",
+                                      lambda m: self.positions.append(m.position[0]), 200)
+        self.node.create_subscription(
+            Clock, "/clock",
+            lambda m: self.clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), 200)
+
+    def late_join_description(self):
+        self.node.create_subscription(String, "/robot_description",
+                                      lambda m: self.descriptions.append(m.data), LATCHED)
+
+
+def test_replays_messages_in_order_with_a_generated_clock(own_executor, tmp_path):
+    bag = _write_bag(tmp_path / "bag", with_clock=False)
+    listener = Listener(own_executor)
+    replay = own_executor.add(Replay(bag, rate=RATE, context=own_executor.context))
+    assert own_executor.spin_until(lambda: replay.all_matched(["/joint_states", "/clock"]))
+    player = threading.Thread(target=replay.play)
+    started = time.monotonic()
+    player.start()
+    assert own_executor.spin_until(lambda: len(listener.positions) == N)
+    player.join(timeout=10)
+    elapsed = time.monotonic() - started
+
+    assert listener.positions == [float(i) for i in range(N)]
+    assert replay.published == N + 1
+    assert elapsed >= (N - 1) * PERIOD * 1e-9 / RATE * 0.95  # paced, not flooded
+    assert own_executor.spin_until(lambda: len(listener.clocks) == N)
+    assert listener.clocks == [T0 + i * PERIOD for i in range(N)]  # a tick per 4 ms
+    listener.late_join_description()  # replayed transient-local: a late joiner gets it
+    assert own_executor.spin_until(lambda: listener.descriptions == ["<robot/>"])
+
+
+def test_a_recorded_clock_is_replayed_alone(own_executor, tmp_path):
+    bag = _write_bag(tmp_path / "bag", with_clock=True)
+    listener = Listener(own_executor)
+    replay = own_executor.add(Replay(bag, rate=RATE, topics=["/joint_states", "/clock"],
+                                     clock_period=0.001, context=own_executor.context))
+    assert own_executor.spin_until(replay.all_matched)
+    replay.play()
+    assert own_executor.spin_until(lambda: len(listener.positions) == N
+                                   and len(listener.clocks) == N)
+    assert listener.node.count_publishers("/clock") == 1
+    # The recorded ticks exactly: a generated 1 ms clock would have added more.
+    assert listener.clocks == [T0 + i * PERIOD for i in range(N)]
+
+
+def test_no_clock(own_executor, tmp_path):
+    bag = _write_bag(tmp_path / "bag", with_clock=True)
+    replay = own_executor.add(Replay(bag, clock=False, context=own_executor.context))
+    assert replay.topics == ["/joint_states", "/robot_description"]
+    assert replay.count_publishers("/clock") == 0  # neither recorded nor generated

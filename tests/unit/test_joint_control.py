@@ -1,0 +1,136 @@
+"""The low-level joint velocity loop (paper §5, §6.1: 12 ms, 66 ms time constant)."""
+
+import numpy as np
+import pytest
+
+from twokpi.core.derivator import Derivator
+from twokpi.core.kinematics import jacobian_s
+from twokpi.core.velocity_map import joint_velocity_setpoint
+from twokpi.core.joint_control import (LOOP_TAU, JointVelocityController,
+                                       held_reference_effort, hold_setpoint, velocity_gains)
+from twokpi.core.reference import Reference
+from twokpi.core.model import load_robot_model
+from twokpi.core.nominal_dynamics import NominalDynamics, nominal_inertia_diagonal
+from twokpi.sim.plant import PybulletPlant
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_robot_model()
+
+
+@pytest.fixture(scope="module")
+def dynamics(model):
+    dyn = NominalDynamics(model)
+    yield dyn
+    dyn.close()
+
+
+def test_gains_are_nominal_inertia_over_66_ms(model, dynamics):
+    q5 = np.concatenate([model.q_rest, [0.0, 0.0]])
+    m = dynamics.mass_matrix(q5)
+    np.testing.assert_allclose(m, m.T, atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(m) > 0.0)
+    diag = nominal_inertia_diagonal(model)
+    assert diag.shape == (5,)
+    np.testing.assert_allclose(diag, np.diag(m))
+    np.testing.assert_allclose(velocity_gains(diag[:3]) * LOOP_TAU, diag[:3])
+
+
+def test_gravity_torque_matches_the_planned_rest_torque(model, dynamics):
+    # the planner's reference torque at rest is the same inverse dynamics at rest
+    q5 = np.concatenate([model.q_rest, [0.0, 0.0]])
+    tau = dynamics.gravity_torque(q5)
+    assert abs(tau[0]) < 1e-9 and tau[1] > 1.0  # yaw carries no weight; the shoulder does
+    np.testing.assert_allclose(tau[3:], 0.0, atol=1e-9)  # hanging: no torque on the Cardan
+
+
+def test_torque_law_and_clipping():
+    ctrl = JointVelocityController([2.0, 3.0, 1.0], [30.0, 40.0, 25.0])
+    tau = ctrl.torque([0.0, 1.0, 0.0], [0.5, 0.0, 0.0], [1.0, 2.0, 3.0])
+    np.testing.assert_allclose(tau, [2.0, -1.0, 3.0])
+    tau = ctrl.torque([0.0, 0.0, 0.0], [100.0, -100.0, 0.0], [0.0, 0.0, 30.0])
+    np.testing.assert_allclose(tau, [30.0, -40.0, 25.0])
+
+
+def test_held_reference_torque_is_the_plans_at_mid_period():
+    t = np.arange(0.0, 1.0001, 0.002)
+    z3, z5 = np.zeros((len(t), 3)), np.zeros((len(t), 5))
+    ref = Reference(maneuver="x", sample_period=0.002, radius=0.35, l_h=0.35, g=9.81,
+                    t_c=(), s_c=0.0, t=t, h=z3, h_d1=z3, h_d2=z3, h_d3=z3, h_d4=z3, u=z3,
+                    u_d1=z3, s_r_dot=-9.81 + 0 * t, s=z3, v_s=z3, a_s=z3,
+                    joint_names=("a",) * 5, q=z5, q_d1=z5, q_d2=z5,
+                    effort_joint_names=("a",) * 3, effort=np.column_stack([t, 2 * t, -t]))
+    np.testing.assert_allclose(held_reference_effort(ref, 0.5, 0.012), [0.506, 1.012, -0.506])
+
+
+def test_hold_setpoint_pulls_back_slowly():
+    np.testing.assert_allclose(hold_setpoint([1.0, 2.0], [1.0, 2.0]), 0.0)
+    v = hold_setpoint([1.01, 2.0], [1.0, 2.0])
+    assert v[0] < 0.0 and abs(v[0]) < 0.02
+
+
+def test_velocity_map_is_exact_where_the_jacobian_is_regular(model):
+    j = jacobian_s(model, model.q_rest)
+    q_dot_ref = np.array([0.3, -0.2, 0.5])
+    v = np.array([0.1, -0.05, 0.2])
+    # the damping (0.01 m against σ_min ≈ 0.2 m) costs (d/σ_min)² ≈ 0.3 % of the correction
+    correction = np.linalg.norm(v - j @ q_dot_ref)
+    np.testing.assert_allclose(j @ joint_velocity_setpoint(j, v, q_dot_ref), v,
+                               atol=0.005 * correction)
+    # on the plan (V = J q̇^r) the feedforward passes unchanged, whatever the damping
+    np.testing.assert_allclose(joint_velocity_setpoint(j, j @ q_dot_ref, q_dot_ref), q_dot_ref)
+
+
+def test_velocity_map_is_bounded_at_a_singularity():
+    # arm stretched: the third direction is lost; the correction along it is damped
+    j = np.array([[0.6, 0.3, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.6]])
+    q_dot = joint_velocity_setpoint(j, np.array([0.0, 0.1, 0.0]), np.zeros(3))
+    assert np.all(np.isfinite(q_dot)) and np.max(np.abs(q_dot)) < 1e-9
+
+
+def run_joint_loop(model, dynamics, duration, setpoint, initial_phi=(0.0, 0.0),
+                   mass_scale=1.0):
+    """The joint loop alone on the plant: 4 ms derivator, 12 ms torque, ZOH.
+
+    `setpoint(t, q)` gives (q̇_set, held pose for the gravity torque)."""
+    q_hold = model.q_rest
+    plant = PybulletPlant(model, initial_arm=q_hold, initial_phi=initial_phi,
+                          mass_scale=mass_scale)
+    der = Derivator(model.encoder_resolution, clock=model.transition_clock)
+    ctrl = JointVelocityController(velocity_gains(nominal_inertia_diagonal(model)[:3]),
+                                   model.effort_limit)
+    tau_g = dynamics.gravity_torque(np.concatenate([q_hold, initial_phi]))[:3]
+    out = []
+    try:
+        for k in range(int(round(duration / 0.004))):
+            r = plant.encoders()
+            q, qd = der.update(plant.time, r.counts, r.last_transition, r.last_direction)
+            if k % 3 == 0:
+                plant.set_torques(ctrl.torque(qd[:3], setpoint(plant.time, q[:3]), tau_g))
+            q_t, qd_t = plant.true_state()
+            out.append((plant.time, *q_t[:3], *qd_t[:3]))
+            plant.advance(4)
+    finally:
+        plant.close()
+    a = np.array(out)
+    return a[:, 0], a[:, 1:4], a[:, 4:7]
+
+
+def test_holds_still_without_a_plan(model, dynamics):
+    # velocity set-point 0 + weak position correction, gravity torque at the held pose;
+    # the pendulum starts 10° off and swings under the arm
+    t, q, qd = run_joint_loop(model, dynamics, 2.0,
+                              lambda t, q: hold_setpoint(q, model.q_rest),
+                              initial_phi=(np.radians(10.0), 0.0))
+    assert np.max(np.abs(q - model.q_rest)) < 0.01
+    assert np.max(np.abs(q[-1] - model.q_rest)) < 0.005
+
+
+def test_velocity_step_has_the_66_ms_time_constant(model, dynamics):
+    # a 0.2 rad/s step on the yaw joint: 63 % of it after about one time constant
+    step = np.array([0.2, 0.0, 0.0])
+    t, q, qd = run_joint_loop(model, dynamics, 0.4, lambda t, q: step if t >= 0.0 else 0 * step)
+    reach = t[np.argmax(qd[:, 0] >= 0.632 * step[0])]
+    assert 0.045 < reach < 0.095
+    assert abs(qd[-1, 0] - step[0]) < 0.02
