@@ -50,10 +50,11 @@ x-node: &node
 services:
   recorder:
     <<: *twokpi
-    # As twokpi-graph runs it: every topic of the graph, stamped in sim time. The
-    # recorder's options are its own (--name, --root), not ROS parameters.
+    # As twokpi-graph runs it: every topic of the graph, stamped in sim time, with a
+    # queue as deep as the publishers' history. The recorder's options are its own
+    # (--name, --root), not parameters from the graph's YAML.
     command: [twokpi-record, --name, "${TWOKPI_BAG_NAME:-compose}", --root, /opt/twokpi/bags,
-              --use-sim-time]
+              --use-sim-time, --ros-args, -p, "queue_depth:=1000"]
     user: "${TWOKPI_UID:-1000}:${TWOKPI_GID:-1000}"
     volumes:
       - ../bags:/opt/twokpi/bags

@@ -18,22 +18,15 @@ import numpy as np
 from ..core.derivator import Derivator
 from ..core.joint_control import (JointVelocityController, held_reference_effort,
                                   velocity_gains)
-from ..core.kinematics import (cardan_angles, forward_s, inverse_s, jacobian_s,
-                               oscillation_centre_velocity, pendulum_direction)
+from ..core.kinematics import cardan_angles, forward_s, inverse_s, pendulum_direction
 from ..core.model import RobotModel, load_robot_model
 from ..core.nominal_dynamics import nominal_inertia_diagonal
-from ..core.pendulum_control import PAPER_TAU, PendulumController
+from ..core.pendulum_control import PAPER_TAU
+from ..core.pendulum_loop import PendulumLoop
 from ..core.reference import Reference
-from ..core.velocity_map import joint_velocity_setpoint
 from ..sim.plant import PybulletPlant
 from .log import ManeuverLog
 from .reduced import tilted_down
-
-
-def _h_v_h_s(model: RobotModel, q5, qd5):
-    s = forward_s(model, q5[:3])
-    h = s + model.l_h * pendulum_direction(model, q5[:3], q5[3:])
-    return h, oscillation_centre_velocity(model, q5, qd5), s
 
 
 def run_maneuver(reference: Reference, *, model: RobotModel | None = None,
@@ -62,7 +55,7 @@ def run_maneuver(reference: Reference, *, model: RobotModel | None = None,
                           **(plant_kwargs or {}))
     derivator = Derivator(model.encoder_resolution, tau=derivator_tau,
                           clock=model.transition_clock)
-    pendulum = PendulumController(model.l_h, model.g, tau)
+    loop = PendulumLoop(model, tau, model.measurement_period)
     gains = velocity_gains(nominal_inertia_diagonal(model)[:n_act], loop_tau)
     joints = JointVelocityController(gains, model.effort_limit)
     n_meas = int(round(model.measurement_period / physics_dt))
@@ -76,21 +69,19 @@ def run_maneuver(reference: Reference, *, model: RobotModel | None = None,
             t_rel = plant.time - t_before
             r = plant.encoders()
             q, qd = derivator.update(plant.time, r.counts, r.last_transition, r.last_direction)
-            h, v_h, s = _h_v_h_s(model, q, qd)
             ref = reference.sample(t_rel)
-            v_set, diag = pendulum.update(model.measurement_period, h, v_h, s, ref)
+            v_set, diag = loop.update(q, qd, ref)
             if k % n_ctrl == 0:
-                qd_set = joint_velocity_setpoint(jacobian_s(model, q[:n_act]), v_set,
-                                                 ref.q_d1[:n_act])
+                qd_set = loop.joint_setpoint(q, v_set, ref)
                 effort_ref = held_reference_effort(reference, t_rel, control_period)
                 tau_cmd = joints.torque(qd[:n_act], qd_set, effort_ref)
                 plant.set_torques(tau_cmd)
                 q_t, qd_t = plant.true_state()
                 u_t = pendulum_direction(model, q_t[:n_act], q_t[n_act:])
                 h_t = forward_s(model, q_t[:n_act]) + model.l_h * u_t
-                for key, val in (("t", t_rel), ("h", h_t), ("h_ref", ref.h), ("v_h", v_h),
+                for key, val in (("t", t_rel), ("h", h_t), ("h_ref", ref.h), ("v_h", diag.v_h),
                                  ("v_h_ref", ref.h_d1), ("u", u_t), ("xi", diag.xi),
-                                 ("zeta", diag.zeta), ("v_set", v_set), ("h_measured", h),
+                                 ("zeta", diag.zeta), ("v_set", v_set), ("h_measured", diag.h),
                                  ("torque", plant.applied_torques), ("q_dot", qd),
                                  ("q_dot_set", qd_set), ("q_dot_true", qd_t), ("q_true", q_t)):
                     rows[key].append(val)

@@ -16,7 +16,8 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from twokpi.core.joint_control import JointVelocityController, hold_setpoint, velocity_gains
+from twokpi.core.joint_control import (JointVelocityController, held_reference_effort,
+                                       hold_setpoint, velocity_gains)
 from twokpi.core.model import load_robot_model
 from twokpi.core.nominal_dynamics import NominalDynamics, nominal_inertia_diagonal
 from twokpi.nodes.convert import joint_state, seconds_to_ns, stamp_to_ns
@@ -115,8 +116,9 @@ class JointControllerNode(Node):
         if self.holding:
             self.get_logger().info("velocity set-points arriving: following them")
         self.holding = False
-        ref, _ = self.track.at(stamp_ns)
-        self._publish(stamp_ns, self.law.torque(qd[: self.n_arm], qd_set, ref.effort))
+        ref, t_rel = self.track.reference_at(stamp_ns)
+        effort_ref = held_reference_effort(ref, t_rel, self.control_ns / 1e9)
+        self._publish(stamp_ns, self.law.torque(qd[: self.n_arm], qd_set, effort_ref))
 
     def _hold(self, stamp_ns: int, q: np.ndarray, qd: np.ndarray) -> None:
         if not self.holding or self.q_hold is None:

@@ -1,9 +1,9 @@
 """The pendulum (high-level) controller node, paper §5.2.
 
-At every control instant (a measurement stamp on the control grid) it turns the
-measured joint state and the reference in force into joint velocity set-points of the
-arm, published with that measurement's stamp, and publishes what it saw and decided on
-`/pendulum_state`. It runs all the time: holding the hanging pendulum before a
+At every measurement it advances the dynamic feedback (ξ, ζ); at every control instant
+(a measurement stamp on the control grid) it turns the measured joint state and the
+reference in force into joint velocity set-points of the arm, published with that
+measurement's stamp, and publishes what it saw and decided on `/pendulum_state`. It runs all the time: holding the hanging pendulum before a
 manoeuvre, tracking during it, balancing upright after a swing-up.
 """
 
@@ -39,7 +39,8 @@ class PendulumControllerNode(Node):
             raise ConfigError("tau1..3 and control_period must be > 0")
         self.control_ns = seconds_to_ns(period)
         self.model = load_robot_model()
-        self.loop = PendulumLoop(self.model, tau=tau, control_period=period)
+        self.loop = PendulumLoop(self.model, tau=tau,
+                                 measurement_period=self.model.measurement_period)
         self.track = ReferenceTrack(self.model)
         self.names = list(self.model.joint_names)
         self.actuated = list(self.model.actuated_names)
@@ -61,15 +62,16 @@ class PendulumControllerNode(Node):
 
     def _on_joint_state(self, msg: JointState) -> None:
         stamp_ns = stamp_to_ns(msg.header.stamp)
-        if stamp_ns % self.control_ns:
-            return
         now_ns = self.get_clock().now().nanoseconds
         q = self.guard_q.check(msg, now_ns)
         qd = self.guard_qd.check(msg, now_ns) if q is not None else None
         if q is None or qd is None:
             return
         ref, t_rel = self.track.at(stamp_ns)
-        qd_set, diag = self.loop.step(q, qd, ref)
+        v_set, diag = self.loop.update(q, qd, ref)
+        if stamp_ns % self.control_ns:
+            return
+        qd_set = self.loop.joint_setpoint(q, v_set, ref)
         self.steps += 1
         self.pub_setpoint.publish(joint_state(self.actuated, stamp_ns, velocity=qd_set))
         self.pub_state.publish(self._state_msg(stamp_ns, t_rel, ref, diag))

@@ -31,6 +31,10 @@ from twokpi.bag.qos import request_for_offers
 from twokpi.nodes.bag_ros import from_rclpy, message_class, to_rclpy
 
 
+#: Most messages taken in one callback (see `Recorder._callback_for`).
+_MAX_DRAIN = 1000
+
+
 def default_bag_name() -> str:
     """A timestamped bag name, as rosbag2's default (rosbag2_YYYY_MM_DD-HH_MM_SS)."""
     return time.strftime("twokpi_%Y_%m_%d-%H_%M_%S")
@@ -123,18 +127,33 @@ class Recorder(Node):
         with self._lock:
             self._writer.add_topic(topic, msg_type, offers)
         self._recording[topic] = self.create_subscription(
-            cls, topic, self._callback_for(topic), to_rclpy(request), raw=True)
+            cls, topic, self._callback_for(topic, cls), to_rclpy(request), raw=True)
         self.get_logger().info(
             f"recording {topic} [{msg_type}] {request.reliability}/{request.durability}")
 
-    def _callback_for(self, topic: str):
+    def _callback_for(self, topic: str, cls: type):
         write, now, lock = self._writer.write, self.get_clock().now, self._lock
+
+        def record(data: bytes, info: dict) -> None:
+            write(topic, data, now().nanoseconds, info["source_timestamp"],
+                  (info.get("publication_sequence_number") or 0) & 0xFFFFFFFF)
 
         def callback(data: bytes, info: dict) -> None:
             with lock:
-                if not self._writer.closed:
-                    write(topic, data, now().nanoseconds, info["source_timestamp"],
-                          (info.get("publication_sequence_number") or 0) & 0xFFFFFFFF)
+                if self._writer.closed:
+                    return
+                record(data, info)
+                # Drain what else has arrived on this topic now: one executor wake-up
+                # costs far more than a take, so under load the messages are taken in
+                # bursts instead of one executor cycle each. Bounded, to stay fair to
+                # the other topics.
+                subscription = self._recording[topic]
+                with subscription.handle:
+                    for _ in range(_MAX_DRAIN):
+                        taken = subscription.handle.take_message(cls, True)
+                        if taken is None:
+                            break
+                        record(*taken)
         return callback
 
     def _log_progress(self) -> None:

@@ -28,12 +28,16 @@ class ReferenceTrack:
         self.pending.sort(key=lambda item: item[1])
         self.received += 1
 
-    def at(self, t_ns: int) -> tuple[ReferenceSample, float]:
-        """The reference sample in force at `t_ns`, and the time into its manoeuvre (s)."""
+    def reference_at(self, t_ns: int) -> tuple[Reference, float]:
+        """The reference in force at `t_ns`, and the time into its manoeuvre (s)."""
         while self.pending and self.pending[0][1] <= t_ns:
             self.current, self.current_start_ns = self.pending.pop(0)
-        t_rel = (t_ns - self.current_start_ns) / NS
-        return self.current.sample(t_rel), t_rel
+        return self.current, (t_ns - self.current_start_ns) / NS
+
+    def at(self, t_ns: int) -> tuple[ReferenceSample, float]:
+        """The reference sample in force at `t_ns`, and the time into its manoeuvre (s)."""
+        ref, t_rel = self.reference_at(t_ns)
+        return ref.sample(t_rel), t_rel
 
     @property
     def maneuver(self) -> str:
