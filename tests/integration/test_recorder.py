@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from bag_domain import own_domain, own_executor  # noqa: F401 (fixtures)
+from bag_domain import own_domain, own_executor  # noqa: F401,F811 (fixtures)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile

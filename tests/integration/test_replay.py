@@ -6,7 +6,7 @@ import threading
 import time
 
 import pytest
-from bag_domain import own_domain, own_executor  # noqa: F401 (fixtures)
+from bag_domain import own_domain, own_executor  # noqa: F401,F811 (fixtures)
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import serialize_message

@@ -19,9 +19,9 @@ from twokpi.cli.plot import main as plot_main
 SOURCE_TREE = Path(__file__).parents[2] / "ros2_ws" / "src"
 JOINTS = ["theta1", "theta2", "theta3", "phi1", "phi2"]
 URDF = """<robot name="twokpi">
-  <joint name="theta1" type="revolute"><limit effort="12.5" velocity="10" lower="-3" upper="3"/></joint>
-  <joint name="theta2" type="revolute"><limit effort="8.0" velocity="10" lower="-3" upper="3"/></joint>
-  <joint name="theta3" type="revolute"><limit effort="4.0" velocity="10" lower="-3" upper="3"/></joint>
+  <joint name="theta1" type="revolute"><limit effort="12.5" velocity="10"/></joint>
+  <joint name="theta2" type="revolute"><limit effort="8.0" velocity="10"/></joint>
+  <joint name="theta3" type="revolute"><limit effort="4.0" velocity="10"/></joint>
   <joint name="phi1" type="continuous"/>
 </robot>"""
 DT = 0.012

@@ -10,7 +10,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 

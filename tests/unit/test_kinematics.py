@@ -183,3 +183,19 @@ def test_oscillation_centre_velocity_matches_finite_differences(model):
               - kin.oscillation_centre(model, smooth_motion(model, t - h)[0])) / (2 * h)
         np.testing.assert_allclose(kin.oscillation_centre_velocity(model, q, qd), fd,
                                    atol=1e-7)
+
+
+def test_pendulum_state_in_one_pass_equals_the_separate_functions():
+    from twokpi.core import kinematics as k
+
+    model = load_robot_model()
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        q, qd = rng.normal(size=5), rng.normal(size=5)
+        s, u, h, v_h = k.pendulum_state(model, q, qd)
+        np.testing.assert_allclose(s, k.forward_s(model, q[:3]), atol=1e-14)
+        np.testing.assert_allclose(u, k.pendulum_direction(model, q[:3], q[3:]), atol=1e-14)
+        np.testing.assert_allclose(h, k.oscillation_centre(model, q), atol=1e-14)
+        expected = (k.jacobian_s(model, q[:3]) @ qd[:3]
+                    + model.l_h * k.pendulum_direction_velocity(model, q, qd))
+        np.testing.assert_allclose(v_h, expected, atol=1e-13)

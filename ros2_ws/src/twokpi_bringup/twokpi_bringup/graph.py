@@ -10,6 +10,7 @@ subscriptions seen on both ends, the /plan service available): no fixed sleep. C
 from __future__ import annotations
 
 import argparse
+import ctypes
 import os
 import signal
 import subprocess
@@ -40,8 +41,17 @@ LINKS = (
     ("/joint_efforts", 1, 1),
     ("/reference", 1, 2),
     ("/pendulum_state", 1, 0),
-    ("/clock", 1, 4),
+    ("/clock", 1, 3),
 )
+
+
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM if the graph script dies, so no node is left orphaned."""
+    libc = ctypes.CDLL("libc.so.6", use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+PR_SET_PDEATHSIG = 1
 
 
 def _bin(name: str) -> str:
@@ -92,7 +102,8 @@ class Graph:
             out = open(self.log_dir / f"{node}.log", "w") if self.log_dir else None
             self.procs[node] = subprocess.Popen(
                 self.command(executable, node), env=env, stdout=out, stderr=subprocess.STDOUT,
-                start_new_session=True)  # Ctrl-C in a terminal reaches us, we forward it
+                # Own session: Ctrl-C in a terminal reaches us and we forward it in order.
+                start_new_session=True, preexec_fn=_die_with_parent)
             if out:
                 out.close()
 
@@ -102,14 +113,29 @@ class Graph:
     def wait_ready(self, context, timeout: float = 60.0) -> None:
         """Block until every node and link is up, then start the (paused) simulator.
 
+        Ready means: every node is in the graph, every link has its publishers and
+        subscriptions, /plan answers, and every node has reported on /diagnostics that
+        its input subscriptions are matched (DDS matching trails the graph view).
         RuntimeError naming what is missing after `timeout` wall seconds.
         """
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from std_srvs.srv import Trigger
 
         from twokpi_interfaces.srv import PlanManeuver
 
         probe = Node("graph_probe", context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(probe)
+        connected: dict[str, bool] = {}
+
+        def on_diagnostics(msg: DiagnosticArray) -> None:
+            for status in msg.status:
+                values = {kv.key: kv.value for kv in status.values}
+                connected[status.name] = values.get("inputs_connected") == "True"
+
+        probe.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, STREAM)
         client = probe.create_client(PlanManeuver, "/plan")
         start = probe.create_client(Trigger, "/sim/start")
         deadline = time.monotonic() + timeout
@@ -119,28 +145,21 @@ class Graph:
                 if self.dead():
                     raise RuntimeError(f"node process exited during start-up: {self.dead()}")
                 missing = self._missing(probe, client) + (
-                    [] if start.service_is_ready() else ["service /sim/start"])
+                    [] if start.service_is_ready() else ["service /sim/start"]) + [
+                    f"matched inputs of {n}" for _, n in NODES if not connected.get(n)]
                 if not missing:
-                    self._call(probe, start, Trigger.Request(), deadline)
-                    return
-                client.wait_for_service(timeout_sec=0.1)
+                    future = start.call_async(Trigger.Request())
+                    while not future.done() and time.monotonic() < deadline:
+                        executor.spin_once(timeout_sec=0.1)
+                    if future.done():
+                        return
+                    missing = ["an answer from /sim/start"]
+                    break
+                executor.spin_once(timeout_sec=0.1)
         finally:
+            executor.remove_node(probe)
             probe.destroy_node()
         raise RuntimeError(f"graph not ready after {timeout:g} s: missing {', '.join(missing)}")
-
-    @staticmethod
-    def _call(node, client, request, deadline: float):
-        from rclpy.executors import SingleThreadedExecutor
-
-        executor = SingleThreadedExecutor(context=node.context)
-        executor.add_node(node)
-        future = client.call_async(request)
-        while not future.done():
-            if time.monotonic() > deadline:
-                raise RuntimeError("no answer from /sim/start")
-            executor.spin_once(timeout_sec=0.1)
-        executor.remove_node(node)
-        return future.result()
 
     def _missing(self, probe, client) -> list[str]:
         names = set(probe.get_node_names())

@@ -29,9 +29,8 @@ SEPARATOR = "=" * 80
 # rosbag2's regex for field types (the first word of a field line, array suffix
 # stripped). ASCII so that \s means what std::regex means by it.
 _FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+", re.ASCII)
-_PRIMITIVES = frozenset(
-    "bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 string".split()
-)
+_PRIMITIVES = frozenset(("bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 "
+                         "int64 uint64 string").split())
 _NAME = r"[a-zA-Z][a-zA-Z0-9_]*"
 _TYPE_NAME = re.compile(rf"^({_NAME})/(?:({_NAME})/)?({_NAME})$")
 
@@ -127,4 +126,3 @@ class MessageDefinitions:
         except (OSError, ValueError) as exc:
             raise BagError(f"cannot read type hash of {key} from {path}: {exc}") from None
         return next((h["hash_string"] for h in hashes if h.get("type_name") == key), "")
-

@@ -58,6 +58,7 @@ def _records(handle: BinaryIO, report: Recovery) -> Iterator[Schema | Channel | 
     """Schemas, channels and messages of every complete record, in file order."""
     if handle.read(len(MAGIC)) != MAGIC:
         raise BagError(f"{report.source} is not an MCAP file (bad magic)")
+    size = report.source.stat().st_size
     while True:
         offset = handle.tell()
         report.stopped_at = offset
@@ -69,10 +70,10 @@ def _records(handle: BinaryIO, report: Recovery) -> Iterator[Schema | Channel | 
         if opcode in _STOP:
             report.reason = "end of data section"
             return
-        body = handle.read(length)
-        if len(body) < length:
-            report.reason = f"last record cut ({len(body)} of {length} bytes)"
+        if offset + 9 + length > size:  # checked first: a garbage length can be huge
+            report.reason = f"last record cut ({size - offset - 9} of {length} bytes)"
             return
+        body = handle.read(length)
         try:
             records = _parse(opcode, body, length)
         except _PARSE_ERRORS as exc:
@@ -97,6 +98,14 @@ def _parse(opcode: int, body: bytes, length: int) -> list:
     return []
 
 
+def _offers(channel: Channel) -> list:
+    """The channel's recorded QoS offers; none if unreadable (the messages matter more)."""
+    try:
+        return profiles_from_yaml(channel.metadata.get("offered_qos_profiles", ""))
+    except BagError:
+        return []
+
+
 def _copy(handle: BinaryIO, writer: BagWriter, report: Recovery) -> None:
     schemas: dict[int, Schema] = {}
     topics: dict[int, str] = {}
@@ -108,9 +117,9 @@ def _copy(handle: BinaryIO, writer: BagWriter, report: Recovery) -> None:
             if schema is None:
                 continue  # a channel without schema cannot be a rosbag2 topic
             writer.add_topic(
-                record.topic, schema.name,
-                profiles_from_yaml(record.metadata.get("offered_qos_profiles", "")),
-                definition=schema.data.decode("utf-8"), definition_encoding=schema.encoding,
+                record.topic, schema.name, _offers(record),
+                definition=schema.data.decode("utf-8", errors="replace"),
+                definition_encoding=schema.encoding,
                 type_hash=record.metadata.get("topic_type_hash", ""))
             topics[record.id] = record.topic
         elif record.channel_id in topics:

@@ -9,7 +9,9 @@ Ctrl-C or SIGTERM finishes the bag cleanly and prints the per-topic counts.
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 
 from twokpi.bag.errors import BagError
 from twokpi.bag.mcap_writer import DEFAULT_CHUNK_SIZE
@@ -40,14 +42,20 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
     # rclpy is imported here, after twokpi.cli has set the DDS defaults.
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
     from twokpi.nodes.recorder import Recorder
 
     args = _parser().parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
+    # Our own SIGINT/SIGTERM handling instead of rclpy's, which would shut the context
+    # down at once: the recorder must still take what has arrived before closing.
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
     try:
         overrides = [Parameter("use_sim_time", value=True)] if args.use_sim_time else []
         recorder = Recorder(name=args.name, output_root=args.root, topics=args.topics,
@@ -56,14 +64,16 @@ def main(argv: list[str] | None = None) -> int:
     except BagError as exc:
         rclpy.try_shutdown()
         return fail(PROG, exc)
+    executor = SingleThreadedExecutor()
+    executor.add_node(recorder)
     try:
-        rclpy.spin(recorder)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass  # Ctrl-C / SIGTERM: rclpy has shut the context down; finish the bag below.
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
     finally:
         counts = recorder.close()
         print(f"{PROG}: wrote {recorder.bag_dir}")
         print_counts(counts)
+        executor.shutdown()
         recorder.destroy_node()
         rclpy.try_shutdown()
     return 0

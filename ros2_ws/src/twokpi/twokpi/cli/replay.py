@@ -11,6 +11,7 @@ is replayed). Ctrl-C stops cleanly.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 
@@ -26,7 +27,8 @@ def _parser() -> OneLineParser:
     p.add_argument("bag", help="bag folder (or .mcap file)")
     p.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
     p.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
-    p.add_argument("--loop", action="store_true", help="play again and again until Ctrl-C")
+    p.add_argument("--loop", action="store_true",
+                   help="play again and again until Ctrl-C (time restarts at each pass)")
     p.add_argument("--clock", action=argparse.BooleanOptionalAction, default=True,
                    help="publish /clock (default: yes; --no-clock also drops a recorded /clock)")
     p.add_argument("--clock-period", type=float, default=0.004, metavar="S",
@@ -39,6 +41,7 @@ def _parser() -> OneLineParser:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
     import rclpy
+    from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args
 
     from twokpi.nodes.replay import Replay
@@ -46,23 +49,24 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(remove_ros_args(argv)[1:])
     if args.clock_period <= 0:
         return fail(PROG, f"--clock-period must be positive, got {args.clock_period}")
-    rclpy.init(args=argv)
+    # Ctrl-C / SIGTERM stop the playing loop; the context stays valid until the end, so
+    # no publish can hit a context that is already shut down.
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     try:
         replay = Replay(args.bag, rate=args.rate, topics=args.topics, clock=args.clock,
                         clock_period=args.clock_period, loop=args.loop)
     except BagError as exc:
         rclpy.try_shutdown()
         return fail(PROG, exc)
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: replay.stop())
     try:
         # Give subscribers a moment to match, so the first messages are not lost.
         deadline = time.monotonic() + args.wait
-        while not replay.all_matched() and time.monotonic() < deadline and rclpy.ok():
+        while not replay.all_matched() and time.monotonic() < deadline and replay.running():
             time.sleep(0.01)
         progress = Progress(replay.start_ns, replay.end_ns)
-        try:
-            replay.play(progress)
-        except KeyboardInterrupt:
-            pass
+        replay.play(progress)
         progress.finish(replay.last_time_ns, replay.published)
     except BagError as exc:
         return fail(PROG, exc)

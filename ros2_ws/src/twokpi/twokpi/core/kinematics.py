@@ -211,9 +211,25 @@ def oscillation_centre(model: RobotModel, q5) -> np.ndarray:
 
 def oscillation_centre_velocity(model: RobotModel, q5, qd5) -> np.ndarray:
     """V_H = V_S + l_H u̇."""
+    return pendulum_state(model, q5, qd5)[3]
+
+
+def pendulum_state(model: RobotModel, q5, qd5):
+    """(S, u, H, V_H) of a joint state, with the arm's frames computed once.
+
+    The same quantities as forward_s, pendulum_direction, oscillation_centre and
+    oscillation_centre_velocity; this is the controller's per-measurement path.
+    """
     q5, qd5 = np.asarray(q5, float), np.asarray(qd5, float)
-    v_s = jacobian_s(model, q5[:3]) @ qd5[:3]
-    return v_s + model.l_h * pendulum_direction_velocity(model, q5, qd5)
+    f = _arm_frames(model, q5[:3])
+    t = _triad(model)
+    u = f.r_c @ _local_direction(t, q5[3:])
+    a1 = f.r_c @ t.e1
+    a2 = f.r_c @ _rot(t.e1, q5[3]) @ t.e2
+    omega = f.axes.T @ qd5[:3]
+    v_s = np.cross(f.axes, f.s - f.points).T @ qd5[:3]
+    u_dot = np.cross(omega + a1 * qd5[3] + a2 * qd5[4], u)
+    return f.s, u, f.s + model.l_h * u, v_s + model.l_h * u_dot
 
 
 @dataclass(frozen=True)

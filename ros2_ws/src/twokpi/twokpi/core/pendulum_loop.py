@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from twokpi.core.kinematics import (forward_s, jacobian_s, oscillation_centre_velocity,
-                                    pendulum_direction)
+from twokpi.core.kinematics import jacobian_s, pendulum_state
 from twokpi.core.model import RobotModel
 from twokpi.core.pendulum_control import PendulumController, PendulumDiagnostics
 from twokpi.core.reference import ReferenceSample
@@ -34,11 +33,8 @@ class PendulumLoop:
 
     def measure(self, q5, qd5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(H, V_H, S) of a joint state, through the arm's kinematics and l_H."""
-        q5 = np.asarray(q5, dtype=float)
-        q_arm, phi = q5[: self.n_arm], q5[self.n_arm:]
-        s = forward_s(self.model, q_arm)
-        h = s + self.model.l_h * pendulum_direction(self.model, q_arm, phi)
-        return h, oscillation_centre_velocity(self.model, q5, qd5), s
+        s, _, h, v_h = pendulum_state(self.model, q5, qd5)
+        return h, v_h, s
 
     def update(self, q5, qd5, ref: ReferenceSample) -> tuple[np.ndarray, PendulumDiagnostics]:
         """The Cartesian set-point V of S now, and what the controller saw and decided."""

@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from twokpi.core.derivator import Derivator
 from twokpi.core.model import load_robot_model
 from twokpi.nodes.convert import NS, joint_state, stamp_to_ns
+from twokpi.nodes.health import Health
 from twokpi.nodes.params import require
 from twokpi.nodes.runner import parse_node_args, spin_node
 from twokpi.nodes.qos import STREAM
@@ -23,6 +25,8 @@ from twokpi_interfaces.msg import EncoderState
 class DerivatorNode(Node):
     def __init__(self, context=None, parameter_overrides=None):
         super().__init__("derivator", context=context, parameter_overrides=parameter_overrides)
+        # Driven by the measurement stamps alone: no clock, hence no /clock subscription.
+        self.set_parameters([Parameter("use_sim_time", value=False)])
         tau = require(self, "tau", float, "derivator time constant (s)")
         model = load_robot_model()
         self.names = list(model.joint_names)
@@ -30,7 +34,8 @@ class DerivatorNode(Node):
         self.last_stamp_ns: int | None = None
         self.rejected = 0
         self.pub = self.create_publisher(JointState, "/joint_states", STREAM)
-        self.create_subscription(EncoderState, "/encoders", self._on_encoders, STREAM)
+        sub = self.create_subscription(EncoderState, "/encoders", self._on_encoders, STREAM)
+        self.health = Health(self, [sub], lambda: {"rejected": self.rejected})
 
     def _on_encoders(self, msg: EncoderState) -> None:
         stamp_ns = stamp_to_ns(msg.header.stamp)

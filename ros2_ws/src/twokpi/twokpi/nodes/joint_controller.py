@@ -21,6 +21,7 @@ from twokpi.core.joint_control import (JointVelocityController, held_reference_e
 from twokpi.core.model import load_robot_model
 from twokpi.core.nominal_dynamics import NominalDynamics, nominal_inertia_diagonal
 from twokpi.nodes.convert import joint_state, seconds_to_ns, stamp_to_ns
+from twokpi.nodes.health import Health
 from twokpi.nodes.params import require
 from twokpi.nodes.reference_track import ReferenceTrack
 from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
@@ -62,9 +63,14 @@ class JointControllerNode(Node):
         self.guard_set = InputGuard(self, "/joint_velocity_setpoint", self.actuated,
                                     field="velocity")
         self.pub = self.create_publisher(JointState, "/joint_efforts", STREAM)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM)
-        self.create_subscription(JointState, "/joint_velocity_setpoint", self._on_setpoint,
-                                 STREAM)
+        inputs = [
+            self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM),
+            self.create_subscription(JointState, "/joint_velocity_setpoint", self._on_setpoint,
+                                     STREAM)]
+        self.health = Health(self, inputs, lambda: {
+            "holding": self.holding,
+            "rejected": sum(g.rejected_total for g in (self.guard_q, self.guard_qd,
+                                                        self.guard_set))})
         self.create_subscription(ReferenceTrajectory, "/reference", self._on_reference,
                                  LATCHED)
 

@@ -16,6 +16,7 @@ from sensor_msgs.msg import JointState
 from twokpi.core.model import load_robot_model
 from twokpi.core.pendulum_loop import PendulumLoop
 from twokpi.nodes.convert import joint_state, ns_to_stamp, seconds_to_ns, stamp_to_ns
+from twokpi.nodes.health import Health
 from twokpi.nodes.params import require
 from twokpi.nodes.reference_track import ReferenceTrack
 from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
@@ -50,7 +51,10 @@ class PendulumControllerNode(Node):
         self.pub_setpoint = self.create_publisher(JointState, "/joint_velocity_setpoint",
                                                   STREAM)
         self.pub_state = self.create_publisher(PendulumState, "/pendulum_state", STREAM)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM)
+        sub = self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM)
+        self.health = Health(self, [sub], lambda: {
+            "control_steps": self.steps, "maneuver": self.track.maneuver,
+            "rejected": self.guard_q.rejected_total + self.guard_qd.rejected_total})
         self.create_subscription(ReferenceTrajectory, "/reference", self._on_reference,
                                  LATCHED)
 

@@ -13,6 +13,7 @@ from twokpi.core.model import load_robot_model
 from twokpi.core.planner.maneuvers import plan
 from twokpi.core.planner.validate import PlanError
 from twokpi.nodes.convert import NS, ns_to_stamp, reference_to_msg, seconds_to_ns
+from twokpi.nodes.health import Health
 from twokpi.nodes.params import require
 from twokpi.nodes.runner import parse_node_args, spin_node
 from twokpi.nodes.qos import LATCHED
@@ -32,6 +33,7 @@ class PlannerNode(Node):
         self.plans_published = 0
         self.pub = self.create_publisher(ReferenceTrajectory, "/reference", LATCHED)
         self.create_service(PlanManeuver, "/plan", self._on_plan)
+        self.health = Health(self, values=lambda: {"plans_published": self.plans_published})
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds

@@ -4,16 +4,23 @@ Like `ros2 bag record`: it subscribes to the listed topics, or to every topic it
 discovers (the graph is re-checked periodically), each with a QoS that matches all its
 publishers (transient-local where they all offer it, so latched topics such as
 /robot_description and /reference are received), takes the messages as serialized
-bytes (no deserialization), stamps them with the node clock's receive time (sim time
-under use_sim_time, as rosbag2 does) and the publisher's source time, and writes them
-with `BagWriter`. A topic is subscribed once it has a publisher, because only then is
-its offered QoS known.
+bytes (no deserialization), and writes them with `BagWriter`: log time = arrival time
+on the node's clock (sim time under use_sim_time, as rosbag2), publish time = the
+publisher's source time. A topic is subscribed once it has a publisher, because only
+then is its offered QoS known.
 
-The bag is written in place, as rosbag2 does: a file that is being recorded is
-incomplete by nature, and what matters is the end. `close()` (called on Ctrl-C or
-SIGTERM by the entry point) writes the summary and metadata; after a SIGKILL,
-`twokpi-bag-recover` rebuilds them from the chunks already on disk (they are handed to
-the OS as they fill, and at least every `flush_period` seconds).
+Why batches: an rclpy executor cycle costs about 300 µs of Python here, so one cycle
+per message would take most of a core at the graph's ~1.3k messages/s. The
+subscriptions therefore live on an inner node that no executor spins; a steady timer
+takes whatever has arrived every `poll_period` (the DDS queues, `queue_depth` deep,
+hold it meanwhile), and `twokpi.bag.stamping` dates each message from its arrival
+stamp, so batching changes no log time.
+
+The bag is written in place, as rosbag2 does: a file being recorded is incomplete by
+nature, and what matters is the end. `close()` (called on Ctrl-C or SIGTERM by the
+entry point) writes the summary and metadata; after a SIGKILL, `twokpi-bag-recover`
+rebuilds them from the chunks already on disk (handed to the OS as they fill, and at
+least every `flush_period` seconds).
 """
 
 from __future__ import annotations
@@ -24,15 +31,18 @@ import time
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from twokpi.bag.errors import BagError
 from twokpi.bag.mcap_writer import DEFAULT_CHUNK_SIZE, BagWriter, bag_dir_for
 from twokpi.bag.qos import request_for_offers
+from twokpi.bag.stamping import CLOCK_TOPIC, ArrivalClock, Sample
 from twokpi.nodes.bag_ros import from_rclpy, message_class, to_rclpy
 
-
-#: Most messages taken in one callback (see `Recorder._callback_for`).
-_MAX_DRAIN = 1000
+#: Most messages taken from one subscription per poll (the rest waits for the next).
+_MAX_TAKE = 2000
 
 
 def default_bag_name() -> str:
@@ -44,17 +54,41 @@ def _is_hidden(topic: str) -> bool:
     return any(part.startswith("_") for part in topic.split("/"))
 
 
+class _Taker:
+    """A subscription that is read by `take` instead of by an executor."""
+
+    def __init__(self, node: Node, topic: str, cls: type, qos: QoSProfile, record: bool):
+        self.topic, self.cls, self.record = topic, cls, record
+        self.subscription = node.create_subscription(cls, topic, lambda *_: None, qos, raw=True)
+
+    def take(self, into: list[Sample]) -> None:
+        handle = self.subscription.handle
+        with handle:  # keeps the subscription alive while taking
+            for _ in range(_MAX_TAKE):
+                taken = handle.take_message(self.cls, True)
+                if taken is None:
+                    return
+                data, info = taken
+                into.append(Sample(self.topic, data, info["received_timestamp"],
+                                   info["source_timestamp"],
+                                   (info.get("publication_sequence_number") or 0) & 0xFFFFFFFF,
+                                   self.record))
+
+
 class Recorder(Node):
     """Records topics to ``<output_root>/<name>/``; see the module docstring."""
 
     def __init__(self, *, name: str = "", output_root: str = "bags", topics: list[str] = (),
                  exclude: str = "", chunk_size: int = DEFAULT_CHUNK_SIZE, queue_depth: int = 100,
-                 discovery_period: float = 0.5, progress_period: float = 5.0,
-                 flush_period: float = 5.0, node_name: str = "recorder", **node_kwargs):
+                 poll_period: float = 0.02, discovery_period: float = 0.5,
+                 progress_period: float = 5.0, flush_period: float = 5.0,
+                 node_name: str = "recorder", **node_kwargs):
+        # Parameters are read once, at start: no parameter services to serve.
+        node_kwargs.setdefault("start_parameter_services", False)
         super().__init__(node_name, **node_kwargs)
         p = self._declare_all(name=name, output_root=output_root, topics=list(topics),
                               exclude=exclude, chunk_size=chunk_size, queue_depth=queue_depth,
-                              discovery_period=discovery_period,
+                              poll_period=poll_period, discovery_period=discovery_period,
                               progress_period=progress_period, flush_period=flush_period)
         self._wanted = {t if t.startswith("/") else "/" + t for t in p["topics"]}
         try:
@@ -66,21 +100,42 @@ class Recorder(Node):
                                  chunk_size=p["chunk_size"])
         self.bag_dir = self._writer.bag_dir
         self._lock = threading.Lock()
-        self._recording: dict[str, object] = {}
+        self._inner = Node(f"{node_name}_subscriptions", context=self.context,
+                           start_parameter_services=False, enable_rosout=False)
+        self._takers: dict[str, _Taker] = {}
+        self._clock_takers: list[_Taker] = []  # taken last: see `poll`
         self._refused: set[str] = set()
-        self._last_progress = (time.monotonic(), 0)
-        # Steady-clock timers: under use_sim_time a node-clock timer would stall while
-        # the simulator is paused, and discovery must go on regardless.
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._own_timers = [self.create_timer(p["discovery_period"], self.discover, clock=steady),
-                        self.create_timer(p["progress_period"], self._log_progress, clock=steady),
-                        self.create_timer(p["flush_period"], self._flush, clock=steady)]
+        sim_time = self.get_parameter("use_sim_time").value
+        self._arrival = ArrivalClock(sim_time)
+        if sim_time:
+            # Sim time must be followed from the first /clock on, recorded or not.
+            self._clock_takers.append(_Taker(
+                self._inner, CLOCK_TOPIC, ClockMsg,
+                QoSProfile(depth=self._depth, reliability=ReliabilityPolicy.BEST_EFFORT),
+                record=False))
+        now = time.monotonic()
+        self._last_progress = (now, 0)
+        # [period, job, last run]; one steady timer runs them all after each poll.
+        # Steady: under use_sim_time a node-clock timer would stall while the simulator
+        # is paused.
+        self._jobs = [[p["discovery_period"], self.discover, now],
+                      [p["progress_period"], self._log_progress, now],
+                      [p["flush_period"], self._flush, now]]
+        self._timer = self.create_timer(p["poll_period"], self._tick,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording to {self._writer.path}")
         self.discover()
 
     def _declare_all(self, **defaults) -> dict:
         """Declare each option as a parameter (so --ros-args -p works) and read it back."""
-        return {key: self.declare_parameter(key, value).value for key, value in defaults.items()}
+        values = {}
+        for key, value in defaults.items():
+            # rclpy types a parameter by its default, and [] would be a byte array: an
+            # empty topic list is declared by type instead (its value is then None).
+            default = Parameter.Type.STRING_ARRAY if value == [] else value
+            declared = self.declare_parameter(key, default).value
+            values[key] = [] if declared is None and value == [] else declared
+        return values
 
     @property
     def counts(self) -> dict[str, int]:
@@ -91,7 +146,7 @@ class Recorder(Node):
     @property
     def recorded_topics(self) -> list[str]:
         """The topics subscribed so far."""
-        return list(self._recording)
+        return list(self._takers)
 
     def _selected(self, topic: str) -> bool:
         if self._wanted:
@@ -103,13 +158,14 @@ class Recorder(Node):
     def discover(self) -> None:
         """Subscribe to every selected topic that has appeared with a publisher."""
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._recording or topic in self._refused or not self._selected(topic):
+            if topic in self._takers or topic in self._refused or not self._selected(topic):
                 continue
             publishers = self.get_publishers_info_by_topic(topic)
             if not publishers:
                 continue
             if len(types) > 1:
-                self.get_logger().warning(f"{topic} has several types {types}; recording {types[0]}")
+                self.get_logger().warning(
+                    f"{topic} has several types {types}; recording {types[0]}")
             try:
                 self._subscribe(topic, types[0], publishers)
             except BagError as exc:
@@ -126,42 +182,52 @@ class Recorder(Node):
         cls = message_class(msg_type)
         with self._lock:
             self._writer.add_topic(topic, msg_type, offers)
-        self._recording[topic] = self.create_subscription(
-            cls, topic, self._callback_for(topic, cls), to_rclpy(request), raw=True)
+        taker = _Taker(self._inner, topic, cls, to_rclpy(request), record=True)
+        self._takers[topic] = taker
+        if topic == CLOCK_TOPIC:
+            self._clock_takers.append(taker)
         self.get_logger().info(
             f"recording {topic} [{msg_type}] {request.reliability}/{request.durability}")
 
-    def _callback_for(self, topic: str, cls: type):
-        write, now, lock = self._writer.write, self.get_clock().now, self._lock
+    def poll(self) -> int:
+        """Take and write everything that has arrived; returns the messages written.
 
-        def record(data: bytes, info: dict) -> None:
-            write(topic, data, now().nanoseconds, info["source_timestamp"],
-                  (info.get("publication_sequence_number") or 0) & 0xFFFFFFFF)
+        /clock is taken last, so every message of the batch arrived before the newest
+        clock sample in it, and `ArrivalClock` dates it exactly.
+        """
+        samples: list[Sample] = []
+        for taker in self._takers.values():
+            if taker not in self._clock_takers:
+                taker.take(samples)
+        for taker in self._clock_takers:
+            taker.take(samples)
+        if not samples:
+            return 0
+        written = 0
+        with self._lock:
+            if self._writer.closed:
+                return 0
+            for log_time, s in self._arrival.stamp(samples, self.get_clock().now().nanoseconds):
+                if s.record:
+                    self._writer.write(s.topic, s.data, log_time, s.sent, s.sequence)
+                    written += 1
+        return written
 
-        def callback(data: bytes, info: dict) -> None:
-            with lock:
-                if self._writer.closed:
-                    return
-                record(data, info)
-                # Drain what else has arrived on this topic now: one executor wake-up
-                # costs far more than a take, so under load the messages are taken in
-                # bursts instead of one executor cycle each. Bounded, to stay fair to
-                # the other topics.
-                subscription = self._recording[topic]
-                with subscription.handle:
-                    for _ in range(_MAX_DRAIN):
-                        taken = subscription.handle.take_message(cls, True)
-                        if taken is None:
-                            break
-                        record(*taken)
-        return callback
+    def _tick(self) -> None:
+        self.poll()
+        now = time.monotonic()
+        for job in self._jobs:
+            period, run, last = job
+            if now - last >= period:
+                job[2] = now
+                run()
 
     def _log_progress(self) -> None:
         total = sum(self.counts.values())
         then, before = self._last_progress
         now = time.monotonic()
         self._last_progress = (now, total)
-        self.get_logger().info(f"{total} messages on {len(self._recording)} topics "
+        self.get_logger().info(f"{total} messages on {len(self._takers)} topics "
                                f"({(total - before) / max(now - then, 1e-9):.0f}/s)")
 
     def _flush(self) -> None:
@@ -170,9 +236,12 @@ class Recorder(Node):
                 self._writer.flush()
 
     def close(self) -> dict[str, int]:
-        """Stop recording and finish the bag; returns the per-topic counts."""
-        for timer in self._own_timers:
-            timer.cancel()
+        """Take what has arrived, finish the bag; returns the per-topic counts."""
+        self._timer.cancel()
+        if not self._writer.closed and self.context.ok():
+            self.poll()
         with self._lock:
             self._writer.close()
-            return self._writer.counts
+            counts = self._writer.counts
+        self._inner.destroy_node()
+        return counts

@@ -8,8 +8,8 @@ are published as the CDR bytes they were recorded as. Timing comes from
 bag has its own (then only the recorded one is published).
 
 Playing is a plain loop in the caller's thread (publishers need no executor); it stops
-when the bag ends (or never, with loop=True), when `stop()` is called, or when the ROS
-context shuts down (rclpy's SIGINT/SIGTERM handlers do that).
+when the bag ends (or never, with loop=True: each pass restarts the bag's time, as
+`ros2 bag play --loop` does), when `stop()` is called, or when the context shuts down.
 """
 
 from __future__ import annotations
@@ -51,6 +51,8 @@ class Replay(Node):
             raise BagError(f"not in {self.bag} (or no messages): {', '.join(unknown)}")
         if not clock:
             wanted.discard(CLOCK_TOPIC)
+        elif CLOCK_TOPIC in recorded:
+            wanted.add(CLOCK_TOPIC)  # the recorded clock, even if not asked for by name
         self._topic_pubs = {}
         for name in sorted(wanted):
             try:
@@ -96,12 +98,13 @@ class Replay(Node):
         """Ask `play()` to return (thread-safe)."""
         self._stop_requested.set()
 
-    def _running(self) -> bool:
+    def running(self) -> bool:
+        """False once `stop()` was called or the context has shut down."""
         return not self._stop_requested.is_set() and self.context.ok()
 
     def _wait_until(self, deadline: float) -> bool:
         # Short sleeps so that stop() and shutdown are seen within 50 ms.
-        while self._running():
+        while self.running():
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 return True
@@ -116,7 +119,7 @@ class Replay(Node):
 
     def play(self, progress: Progress | None = None) -> int:
         """Play once (or until stopped, with loop); returns the messages published."""
-        while self._running():
+        while self.running():
             pacer = None
             for event in self._events():
                 bag_time = event_time(event)

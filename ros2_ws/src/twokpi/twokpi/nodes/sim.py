@@ -19,6 +19,7 @@ does so when every node, the recorder included, has subscribed to every topic.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 
@@ -35,11 +36,13 @@ from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 from twokpi.core.model import load_robot_model
 from twokpi.nodes.convert import joint_state, ns_to_stamp, seconds_to_ns, stamp_to_ns
+from twokpi.nodes.health import Health
 from twokpi.nodes.params import require
 from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
 from twokpi.nodes.validation import InputGuard
 from twokpi.nodes.qos import LATCHED, STREAM
 from twokpi.sim.plant import PybulletPlant
+from twokpi.sim.timing import TimingStats
 from twokpi_interfaces.msg import EncoderState
 
 
@@ -93,9 +96,16 @@ class SimNode(Node):
         self.pub_description = self.create_publisher(String, "/robot_description", LATCHED)
         self.pub_description.publish(String(data=self.model.urdf_text))
         self.guard = InputGuard(self, "joint_efforts", self.actuated, field="effort")
-        self.create_subscription(JointState, "/joint_efforts", self._on_effort, STREAM)
+        effort_sub = self.create_subscription(JointState, "/joint_efforts", self._on_effort,
+                                              STREAM)
         self.create_service(Trigger, "/sim/start", self._on_start)
 
+        self.timing = TimingStats()
+        self.health = Health(self, [effort_sub], lambda: {
+            "sim_time": self.t_ns / 1e9, "commands_applied": self.commands_applied,
+            "commands_rejected": self.guard.rejected_total,
+            "lockstep_timeouts": self.lockstep_timeouts,
+            "timing": json.dumps(self.timing.summary())})
         self.t_ns = 0
         self.measurement_index = 0
         self.awaiting_ns: int | None = None
@@ -162,6 +172,7 @@ class SimNode(Node):
         msg.last_direction = [int(d) for d in reading.last_direction]
         msg.transition_clock_period = float(self.model.transition_clock)
         self.pub_encoders.publish(msg)
+        self.timing.measurement(time.monotonic(), self.t_ns, self._is_control_instant())
         q, qd = self.plant.true_state()
         self.pub_truth.publish(joint_state(self.names, self.t_ns, position=q, velocity=qd))
         if self.measurement_index % self.measurements_per_tf == 0:
@@ -227,6 +238,7 @@ class SimNode(Node):
             return
         self.plant.set_torques(effort)
         self.commands_applied += 1
+        self.timing.command(time.monotonic(), stamp_to_ns(msg.header.stamp))
         if self.mode == "lockstep" and self.awaiting_ns is not None \
                 and stamp_to_ns(msg.header.stamp) == self.awaiting_ns:
             self._lockstep_continue()
