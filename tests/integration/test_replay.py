@@ -93,7 +93,7 @@ def test_replays_messages_in_order_with_a_generated_clock(own_executor, tmp_path
 def test_a_recorded_clock_is_replayed_alone(own_executor, tmp_path):
     bag = _write_bag(tmp_path / "bag", with_clock=True)
     listener = Listener(own_executor)
-    replay = own_executor.add(Replay(bag, rate=RATE, topics=["/joint_states", "/clock"],
+    replay = own_executor.add(Replay(bag, rate=RATE, topics=["/joint_states"],
                                      clock_period=0.001, context=own_executor.context))
     assert own_executor.spin_until(replay.all_matched)
     replay.play()

@@ -77,7 +77,8 @@ class Replay(Node):
         self.get_logger().info(
             f"replaying {sum(recorded[t].message_count for t in self.topics)} messages on "
             f"{len(self.topics)} topics from {self.bag} at rate {rate:g}"
-            + ("" if self._clock_pub is None else ", publishing /clock"))
+            + (", generating /clock" if self._clock_pub is not None
+               else ", with its recorded /clock" if CLOCK_TOPIC in self.topics else ""))
 
     def _publisher(self, topic, info):
         offer = offer_for_recorded(info.offered_qos_profiles)
