@@ -117,3 +117,42 @@ def test_bag_opens_with_mcap_ros2_and_every_message_decodes(run):
             last_state = item.ros_msg
     assert seen == {t: n for t, n in expected.items() if n}
     assert math.pi - last_state.angle_from_up < math.radians(2.0)
+
+
+def test_replayed_bag_reproduces_the_recorded_joint_states_with_clock(run, executor):
+    """twokpi-replay's node puts the recorded /joint_states back on a graph, in order."""
+    import threading
+
+    from mcap_ros2.reader import read_ros2_messages
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    from twokpi.nodes.qos import STREAM
+    from twokpi.nodes.replay import Replay
+
+    _, _, bag, _ = run
+    recorded = [(tuple(m.ros_msg.position), tuple(m.ros_msg.velocity), m.ros_msg.header.stamp.sec,
+                 m.ros_msg.header.stamp.nanosec)
+                for m in read_ros2_messages(str(next(bag.glob("*.mcap"))),
+                                            topics=["/joint_states"])]
+    listener = executor.add(Node("replay_listener", context=executor.context))
+    got, clocks = [], []
+    listener.create_subscription(
+        JointState, "/joint_states",
+        lambda m: got.append((tuple(m.position), tuple(m.velocity), m.header.stamp.sec,
+                              m.header.stamp.nanosec)), STREAM)
+    listener.create_subscription(Clock, "/clock", clocks.append, STREAM)
+    replay = executor.add(Replay(bag, rate=8.0, topics=["/joint_states", "/clock"],
+                                 context=executor.context))
+    assert executor.spin_until(lambda: replay.all_matched(["/joint_states", "/clock"]))
+    player = threading.Thread(target=replay.play)
+    player.start()
+    try:
+        assert executor.spin_until(lambda: len(got) == len(recorded), timeout=60.0)
+    finally:
+        player.join(timeout=30)
+    assert got == recorded
+    assert executor.spin_until(lambda: len(clocks) >= len(recorded))
+    stamps = [c.clock.sec * 10**9 + c.clock.nanosec for c in clocks]
+    assert stamps == sorted(stamps) and stamps[-1] >= recorded[-1][2] * 10**9 + recorded[-1][3]

@@ -12,7 +12,6 @@ import time
 from pathlib import Path
 
 import pytest
-from bag_domain import own_domain, own_executor  # noqa: F401,F811 (fixtures)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -47,8 +46,8 @@ def _publish_in_batches(executor, recorder, pub, topic: str, n: int, batch: int 
         assert executor.spin_until(lambda: recorder.counts.get(topic, 0) >= done)
 
 
-def test_records_every_published_message(own_executor, tmp_path):
-    ex = own_executor
+def test_records_every_published_message(executor, tmp_path):
+    ex = executor
     talker = ex.add(Node("talker", context=ex.context))
     description = talker.create_publisher(String, "/robot_description", LATCHED)
     description.publish(String(data=URDF))  # before the recorder exists: latched
@@ -79,8 +78,8 @@ def test_records_every_published_message(own_executor, tmp_path):
         assert msg.publish_time <= msg.log_time  # send time, then receive time (wall)
 
 
-def test_records_everything_in_sim_time(own_executor, tmp_path):
-    ex = own_executor
+def test_records_everything_in_sim_time(executor, tmp_path):
+    ex = executor
     talker = ex.add(Node("talker", context=ex.context))
     clock = talker.create_publisher(Clock, "/clock", 10)
     joints = talker.create_publisher(JointState, "/joint_states", 100)
@@ -116,8 +115,8 @@ def _wait_for_line(stream, pattern: str, timeout: float) -> str:
     raise AssertionError(f"no line matching {pattern!r} within {timeout} s")
 
 
-def test_cli_finishes_the_bag_on_sigterm(own_executor, tmp_path):
-    ex = own_executor
+def test_cli_finishes_the_bag_on_sigterm(executor, tmp_path):
+    ex = executor
     talker = ex.add(Node("talker", context=ex.context))
     talker.create_publisher(String, "/robot_description", LATCHED).publish(String(data=URDF))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(

@@ -6,7 +6,6 @@ import threading
 import time
 
 import pytest
-from bag_domain import own_domain, own_executor  # noqa: F401,F811 (fixtures)
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.serialization import serialize_message
@@ -69,43 +68,43 @@ class Listener:
                                       lambda m: self.descriptions.append(m.data), LATCHED)
 
 
-def test_replays_messages_in_order_with_a_generated_clock(own_executor, tmp_path):
+def test_replays_messages_in_order_with_a_generated_clock(executor, tmp_path):
     bag = _write_bag(tmp_path / "bag", with_clock=False)
-    listener = Listener(own_executor)
-    replay = own_executor.add(Replay(bag, rate=RATE, context=own_executor.context))
-    assert own_executor.spin_until(lambda: replay.all_matched(["/joint_states", "/clock"]))
+    listener = Listener(executor)
+    replay = executor.add(Replay(bag, rate=RATE, context=executor.context))
+    assert executor.spin_until(lambda: replay.all_matched(["/joint_states", "/clock"]))
     player = threading.Thread(target=replay.play)
     started = time.monotonic()
     player.start()
-    assert own_executor.spin_until(lambda: len(listener.positions) == N)
+    assert executor.spin_until(lambda: len(listener.positions) == N)
     player.join(timeout=10)
     elapsed = time.monotonic() - started
 
     assert listener.positions == [float(i) for i in range(N)]
     assert replay.published == N + 1
     assert elapsed >= (N - 1) * PERIOD * 1e-9 / RATE * 0.95  # paced, not flooded
-    assert own_executor.spin_until(lambda: len(listener.clocks) == N)
+    assert executor.spin_until(lambda: len(listener.clocks) == N)
     assert listener.clocks == [T0 + i * PERIOD for i in range(N)]  # a tick per 4 ms
     listener.late_join_description()  # replayed transient-local: a late joiner gets it
-    assert own_executor.spin_until(lambda: listener.descriptions == ["<robot/>"])
+    assert executor.spin_until(lambda: listener.descriptions == ["<robot/>"])
 
 
-def test_a_recorded_clock_is_replayed_alone(own_executor, tmp_path):
+def test_a_recorded_clock_is_replayed_alone(executor, tmp_path):
     bag = _write_bag(tmp_path / "bag", with_clock=True)
-    listener = Listener(own_executor)
-    replay = own_executor.add(Replay(bag, rate=RATE, topics=["/joint_states"],
-                                     clock_period=0.001, context=own_executor.context))
-    assert own_executor.spin_until(replay.all_matched)
+    listener = Listener(executor)
+    replay = executor.add(Replay(bag, rate=RATE, topics=["/joint_states"],
+                                     clock_period=0.001, context=executor.context))
+    assert executor.spin_until(replay.all_matched)
     replay.play()
-    assert own_executor.spin_until(lambda: len(listener.positions) == N
+    assert executor.spin_until(lambda: len(listener.positions) == N
                                    and len(listener.clocks) == N)
     assert listener.node.count_publishers("/clock") == 1
     # The recorded ticks exactly: a generated 1 ms clock would have added more.
     assert listener.clocks == [T0 + i * PERIOD for i in range(N)]
 
 
-def test_no_clock(own_executor, tmp_path):
+def test_no_clock(executor, tmp_path):
     bag = _write_bag(tmp_path / "bag", with_clock=True)
-    replay = own_executor.add(Replay(bag, clock=False, context=own_executor.context))
+    replay = executor.add(Replay(bag, clock=False, context=executor.context))
     assert replay.topics == ["/joint_states", "/robot_description"]
     assert replay.count_publishers("/clock") == 0  # neither recorded nor generated

@@ -57,7 +57,8 @@ def test_held_reference_torque_is_the_plans_at_mid_period():
     t = np.arange(0.0, 1.0001, 0.002)
     z3, z5 = np.zeros((len(t), 3)), np.zeros((len(t), 5))
     ref = Reference(maneuver="x", sample_period=0.002, radius=0.35, l_h=0.35, g=9.81,
-                    t_c=(), s_c=0.0, t=t, h=z3, h_d1=z3, h_d2=z3, h_d3=z3, h_d4=z3, u=z3,
+                    t_c=(), s_c=0.0, t=t, h=z3, h_d1=z3, h_d2=z3, h_d3=z3, h_d4=z3,
+                    u=np.tile([0.0, 0.0, -1.0], (len(t), 1)),
                     u_d1=z3, s_r_dot=-9.81 + 0 * t, s=z3, v_s=z3, a_s=z3,
                     joint_names=("a",) * 5, q=z5, q_d1=z5, q_d2=z5,
                     effort_joint_names=("a",) * 3, effort=np.column_stack([t, 2 * t, -t]))

@@ -24,6 +24,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Callable
 
+from mcap.exceptions import McapError
 from mcap.writer import CompressionType, Writer
 
 from twokpi.bag.errors import BagError
@@ -91,14 +92,21 @@ class BagWriter:
         self.bag_dir = Path(bag_dir)
         if self.bag_dir.exists() and (not self.bag_dir.is_dir() or any(self.bag_dir.iterdir())):
             raise BagError(f"bag folder already exists and is not empty: {self.bag_dir}")
-        self.bag_dir.mkdir(parents=True, exist_ok=True)
         self.path = self.bag_dir / f"{self.bag_dir.name}_0.mcap"
         self.definitions = definitions or MessageDefinitions()
         self.custom_data = dict(custom_data or {})
         self._serialize = serialize
-        self._sink = _FileSink(self.path)
-        self._writer = Writer(self._sink, chunk_size=chunk_size,
-                              compression=_COMPRESSION[compression])
+        try:
+            self.bag_dir.mkdir(parents=True, exist_ok=True)
+            self._sink = _FileSink(self.path)
+        except OSError as exc:
+            raise BagError(f"cannot create {self.path}: {exc.strerror}") from None
+        try:
+            self._writer = Writer(self._sink, chunk_size=chunk_size,
+                                  compression=_COMPRESSION[compression])
+        except McapError as exc:  # e.g. lz4 asked for and not installed
+            self._sink.close()
+            raise BagError(f"cannot write {compression} chunks: {exc}") from None
         self._writer.start(profile="ros2", library=_library_string())
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
@@ -116,11 +124,6 @@ class BagWriter:
     def counts(self) -> dict[str, int]:
         """Messages written so far, per topic (topics with none included)."""
         return {name: info.message_count for name, info in self._topics.items()}
-
-    @property
-    def topics(self) -> dict[str, TopicInfo]:
-        """The topics added so far, by name."""
-        return dict(self._topics)
 
     def add_topic(
         self,

@@ -122,9 +122,9 @@ def request_for_offers(offers: list[QosProfile], depth: int) -> QosProfile:
 def offer_for_recorded(recorded: list[QosProfile], depth: int = 10) -> QosProfile | None:
     """The publisher QoS for playback (rosbag2's adapt_offer_to_recorded_offers).
 
-    The recorded offer with a keep-last history when all publishers agreed on what
-    matters for matching; None when they did not (the caller falls back to the default
-    and says so). No recorded offer at all gives the default profile.
+    The recorded offer with a keep-last history (at least `depth` deep) when all
+    publishers agreed on what matters for matching; None when they did not (the caller
+    falls back to the default and says so). No recorded offer at all gives the default profile.
     """
     if not recorded:
         return QosProfile(depth=depth)
@@ -135,4 +135,6 @@ def offer_for_recorded(recorded: list[QosProfile], depth: int = 10) -> QosProfil
 
     if any(matching(p) != matching(recorded[0]) for p in recorded):
         return None
-    return replace(recorded[0], history="keep_last", depth=depth)
+    # The recorded depth, if deeper: the nodes of this project offer deep queues so that
+    # a slow subscriber catches up, and a replay must not drop what they would not.
+    return replace(recorded[0], history="keep_last", depth=max(depth, recorded[0].depth))

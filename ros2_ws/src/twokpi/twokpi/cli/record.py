@@ -39,7 +39,8 @@ def _parser() -> OneLineParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv if argv is None else argv
+    # rclpy wants the whole command line (program name first) to find --ros-args.
+    argv = [PROG, *(sys.argv[1:] if argv is None else argv)]
     # rclpy is imported here, after twokpi.cli has set the DDS defaults.
     import rclpy
     from rclpy.executors import SingleThreadedExecutor

@@ -39,7 +39,8 @@ def _parser() -> OneLineParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv if argv is None else argv
+    # rclpy wants the whole command line (program name first) to find --ros-args.
+    argv = [PROG, *(sys.argv[1:] if argv is None else argv)]
     import rclpy
     from rclpy.signals import SignalHandlerOptions
     from rclpy.utilities import remove_ros_args

@@ -69,8 +69,9 @@ class _Taker:
                 if taken is None:
                     return
                 data, info = taken
-                into.append(Sample(self.topic, data, info["received_timestamp"],
-                                   info["source_timestamp"],
+                # An RMW that does not stamp arrivals reports 0: take time is the best left.
+                received = info["received_timestamp"] or time.time_ns()
+                into.append(Sample(self.topic, data, received, info["source_timestamp"],
                                    (info.get("publication_sequence_number") or 0) & 0xFFFFFFFF,
                                    self.record))
 

@@ -1,0 +1,140 @@
+"""Lockstep speed: simulated seconds per wall second of up_hold_down (paper Fig. 3).
+
+Three ways of running the same controllers against the same pybullet plant, in one run:
+- graph: every node in its own process (twokpi_bringup.graph.Graph, lockstep
+  simulator), up_hold_down requested on /plan like `twokpi-swing` does; the rate is
+  taken from the stamps (sim time) and arrival times (wall) of /joint_efforts between
+  the start of the manoeuvre and the end of its settling time; CPU per node from
+  /proc/<pid>/stat over the same span;
+- harness: the pure modules in one process, no ROS (harness.closed_loop.run_maneuver);
+- the pure modules' cost per call (µs): what each node spends on the mathematics, to
+  set beside the graph's per-cycle budget (a 12 ms control period holds 3
+  measurements; at 2x real time the whole chain has 6 ms for them).
+Goal: the graph at least 2x faster than real time.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import benchlib
+
+NAME = "lockstep"
+
+
+def harness_rate(maneuver: str, hold_time: float) -> dict:
+    from twokpi.core.planner.maneuvers import plan
+    from twokpi.harness.closed_loop import run_maneuver
+
+    ref = plan(maneuver, hold_time=hold_time)
+    start = time.perf_counter()
+    log = run_maneuver(ref)
+    wall = time.perf_counter() - start
+    sim = float(log.t[-1] - log.t[0])
+    s = log.summary()
+    return {"sim_s": sim, "wall_s": wall, "sim_per_wall": sim / wall,
+            "success": bool(s["finite"] and s.get("max_angle_hold_deg", 0.0) < 2.0
+                            and s["final_angle_from_hanging_deg"] < 2.0)}
+
+
+def module_costs(repeat: int) -> dict:
+    """µs per call of the per-measurement and per-control-instant mathematics."""
+    from twokpi.core.derivator import Derivator
+    from twokpi.core.joint_control import held_reference_effort
+    from twokpi.core.kinematics import pendulum_state
+    from twokpi.core.model import load_robot_model
+    from twokpi.core.pendulum_loop import PendulumLoop
+    from twokpi.core.planner.maneuvers import plan
+    from twokpi.sim.plant import PybulletPlant
+
+    model = load_robot_model()
+    ref = plan("swing_up")
+    sample = ref.sample(0.5)
+    q5 = np.array([0.1, 0.3, -0.4, 0.2, 0.1])
+    qd5 = np.array([0.5, -0.3, 0.2, 1.0, 0.4])
+    loop = PendulumLoop(model)
+    derivator = Derivator(model.encoder_resolution, clock=model.transition_clock)
+    plant = PybulletPlant(model, initial_phi=(1.0, 0.3))
+    plant.set_torques([0.0, 1.0, 0.5])
+    plant.advance(100)
+
+    def derive():
+        r = plant.encoders()
+        derivator.update(plant.time, r.counts, r.last_transition, r.last_direction)
+        plant.advance(4)
+
+    def per_call(fn, n=repeat):
+        fn()
+        t = time.perf_counter()
+        for _ in range(n):
+            fn()
+        return (time.perf_counter() - t) / n * 1e6
+
+    try:
+        step = per_call(plant.step, 4 * repeat)
+        out = {
+            "plant_step_with_encoders": step,
+            "derivator_update": per_call(derive) - 4 * step,
+            "pendulum_state": per_call(lambda: pendulum_state(model, q5, qd5)),
+            "reference_sample": per_call(lambda: ref.sample(0.5)),
+            "pendulum_loop_update": per_call(lambda: loop.update(q5, qd5, sample)),
+            "pendulum_loop_joint_setpoint": per_call(
+                lambda: loop.joint_setpoint(q5, np.array([0.1, 0.0, 0.2]), sample)),
+            "held_reference_effort": per_call(lambda: held_reference_effort(ref, 0.5, 0.012)),
+        }
+    finally:
+        plant.close()
+    return out
+
+
+def main(argv=None) -> int:
+    p = benchlib.parser(NAME, __doc__.split("\n")[0])
+    p.add_argument("--hold-time", type=float, default=3.0, help="s upright (default 3)")
+    p.add_argument("--no-graph", action="store_true", help="skip the multi-process graph")
+    args = p.parse_args(argv)
+    maneuver, hold = ("swing_up", 0.0) if args.smoke else ("up_hold_down", args.hold_time)
+    settle = 0.3 if args.smoke else 1.0
+    results: dict = {"maneuver": maneuver, "hold_time": hold, "goal_graph_sim_per_wall": 2.0}
+    results["module_us_per_call"] = module_costs(50 if args.smoke else 500)
+    results["harness"] = harness_rate(maneuver, hold)
+    if not args.no_graph:
+        from graphlib import run_on_graph
+
+        run = run_on_graph("lockstep", maneuver, hold, settle)
+        timing = run.sim_timing()
+        results["graph"] = {
+            "sim_per_wall": run.sim_rate(), "wall_s": run.wall_s,
+            "sim_s": (run.end_ns - run.start_ns) / 1e9, "startup_s": run.startup_s,
+            "success": bool(run.outcome.get("success")),
+            "cpu_share": run.cpu, "cpu_share_total": sum(run.cpu.values()),
+            "cpu_share_bench_process": run.cpu_bench,
+            "latency_s": timing.get("latency_s", {}),
+            "lockstep_timeouts": int(run.diagnostics.get("sim", {}).get("lockstep_timeouts", -1)),
+            "exit_codes": run.exit_codes}
+    path = benchlib.write_results(NAME, args, results)
+    rows = [("harness (one process, no ROS)", results["harness"]["sim_per_wall"],
+             results["harness"]["success"])]
+    if "graph" in results:
+        g = results["graph"]
+        rows.insert(0, ("graph (a process per node)", g["sim_per_wall"], g["success"]))
+    print(f"lockstep speed, {maneuver}" + (f" (hold {hold:g} s)" if hold else ""))
+    print(benchlib.table(("run", "sim s / wall s", "success"), rows))
+    if "graph" in results:
+        g = results["graph"]
+        print(benchlib.table(("node", "CPU (share of a core)"),
+                             [(n, c) for n, c in sorted(g["cpu_share"].items())]
+                             + [("(bench probe)", g["cpu_share_bench_process"])]))
+        lat = g["latency_s"]
+        if lat.get("n"):
+            print(f"sensor-to-torque latency (wall): p50 {lat['p50'] * 1e3:.2f} ms, "
+                  f"p99 {lat['p99'] * 1e3:.2f} ms")
+    print(benchlib.table(("module", "µs per call"),
+                         sorted(results["module_us_per_call"].items())))
+    print(f"-> {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

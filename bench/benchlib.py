@@ -1,0 +1,184 @@
+"""What every benchmark script shares: ROS environment, results JSON, tables, progress.
+
+Each script under bench/ is one command (`python bench/<name>.py [--smoke]`) that
+writes bench/results/<name>.json (git-ignored) and prints a short table. The JSON
+always holds "benchmark", "smoke", "command", "machine" (CPU, cores, Python, load at
+the start: the figures depend on them) and "results".
+
+ROS: every rclpy process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a
+ROS_DOMAIN_ID of its own. `ros_environment()` keeps a ROS_DOMAIN_ID already set (the
+test suite sets one), else claims a free one with the same lock files as the tests
+(tests/support/domain.py), so a benchmark and a test run never share a domain.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import json
+import os
+import platform
+import random
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import IO, Iterable, Sequence
+
+BENCH_DIR = Path(__file__).resolve().parent
+RESULTS_DIR = BENCH_DIR / "results"
+_DOMAIN_CANDIDATES = range(1, 102)  # Fast DDS ports below the ephemeral range on Linux
+_domain_lock: IO | None = None
+
+
+# -- ROS environment -----------------------------------------------------------------
+def ros_environment() -> int:
+    """Loopback discovery and a domain id of this process's own; returns the id."""
+    global _domain_lock
+    from twokpi.rosenv import apply_ros_defaults
+
+    apply_ros_defaults()
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if os.environ.get("ROS_DOMAIN_ID"):
+        return int(os.environ["ROS_DOMAIN_ID"])
+    lock_dir = Path(os.environ.get("TMPDIR", "/tmp"))
+    ids = list(_DOMAIN_CANDIDATES)
+    random.SystemRandom().shuffle(ids)
+    for domain_id in ids:
+        handle = open(lock_dir / f"twokpi-ros-domain-{domain_id}.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        _domain_lock = handle  # held for the life of the process
+        os.environ["ROS_DOMAIN_ID"] = str(domain_id)
+        return domain_id
+    raise RuntimeError("every ROS domain id 1..101 is held by another run")
+
+
+# -- command line --------------------------------------------------------------------
+def parser(name: str, description: str) -> argparse.ArgumentParser:
+    """The options every benchmark has: --smoke and --results-dir."""
+    p = argparse.ArgumentParser(prog=f"bench/{name}.py", description=description)
+    p.add_argument("--smoke", action="store_true",
+                   help="a few seconds' version (the test suite runs it): same JSON keys, "
+                        "figures not meaningful")
+    p.add_argument("--results-dir", type=Path, default=RESULTS_DIR,
+                   help=f"where {name}.json (and any plot) goes (default bench/results/)")
+    return p
+
+
+# -- machine ---------------------------------------------------------------------------
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def machine_info() -> dict:
+    return {"nproc": os.cpu_count(), "cpu_model": cpu_model(),
+            "python": platform.python_version(), "platform": platform.platform(),
+            "loadavg_at_start": list(os.getloadavg()),
+            "note": "figures depend on the other work running on the machine"}
+
+
+# -- results ---------------------------------------------------------------------------
+def write_results(name: str, args, results: dict, extra: dict | None = None) -> Path:
+    """bench/results/<name>.json with the machine and the command; returns its path."""
+    out_dir = Path(args.results_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"{name}.json"
+    doc = {"benchmark": name, "smoke": bool(args.smoke),
+           "command": " ".join(shlex.quote(a) for a in ["python", *sys.argv]),
+           "date": time.strftime("%Y-%m-%d %H:%M:%S"), "machine": machine_info(),
+           **(extra or {}), "results": results}
+    path.write_text(json.dumps(doc, indent=2, default=_jsonable) + "\n")
+    return path
+
+
+def _jsonable(x):
+    try:
+        import numpy as np
+
+        if isinstance(x, np.generic):
+            return x.item()
+        if isinstance(x, np.ndarray):
+            return x.tolist()
+    except ImportError:
+        pass
+    return str(x)
+
+
+def table(headers: Sequence[str], rows: Iterable[Sequence]) -> str:
+    """A plain text table, columns right-aligned but the first."""
+    rows = [[_cell(c) for c in r] for r in rows]
+    widths = [max(len(str(h)), *(len(r[i]) for r in rows)) if rows else len(str(h))
+              for i, h in enumerate(headers)]
+    line = lambda cells: "  ".join(  # noqa: E731
+        (c.ljust(w) if i == 0 else c.rjust(w)) for i, (c, w) in enumerate(zip(cells, widths)))
+    return "\n".join([line([str(h) for h in headers]), line(["-" * w for w in widths]),
+                      *(line(r) for r in rows)])
+
+
+def _cell(c) -> str:
+    if isinstance(c, float):
+        if c != c:
+            return "nan"
+        return f"{c:.3g}" if abs(c) < 1e-2 or abs(c) >= 1e4 else f"{c:.3f}".rstrip("0").rstrip(".")
+    return str(c)
+
+
+class Progress:
+    """A one-line progress bar on stderr (only redrawn when it changes)."""
+
+    def __init__(self, total: int, label: str = "", stream=None):
+        self.total, self.label, self.done = max(1, total), label, 0
+        self.stream = stream or sys.stderr
+        self.start = time.monotonic()
+        self._last = ""
+
+    def update(self, n: int = 1, note: str = "") -> None:
+        self.done += n
+        frac = self.done / self.total
+        elapsed = time.monotonic() - self.start
+        eta = elapsed / frac - elapsed if frac > 0 else 0.0
+        bar = "#" * int(30 * frac)
+        text = (f"\r{self.label} [{bar:<30s}] {self.done}/{self.total} "
+                f"{elapsed:5.0f} s, eta {eta:4.0f} s {note}")
+        if text != self._last:
+            self.stream.write(text)
+            self.stream.flush()
+            self._last = text
+
+    def close(self) -> None:
+        self.stream.write("\n")
+        self.stream.flush()
+
+
+# -- processes ---------------------------------------------------------------------------
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """User + system CPU seconds of a process so far (None once it is gone)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime, stime
+
+
+def cpu_snapshot(procs: dict) -> dict[str, float | None]:
+    """{node: CPU seconds} of the graph's processes (Graph.procs)."""
+    return {name: cpu_seconds(p.pid) for name, p in procs.items()}
+
+
+def cpu_share(before: dict, after: dict, wall: float) -> dict[str, float]:
+    """{node: fraction of one core} between two snapshots `wall` seconds apart."""
+    return {n: (after[n] - before[n]) / wall for n in before
+            if before.get(n) is not None and after.get(n) is not None and wall > 0}
