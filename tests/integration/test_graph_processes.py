@@ -61,8 +61,10 @@ def _stamps(bag, topic):
 
     from twokpi.nodes.convert import stamp_to_ns
 
-    return [stamp_to_ns(m.ros_msg.header.stamp) for m in
-            read_ros2_messages(str(next(bag.glob("*.mcap"))), topics=[topic])]
+    # Sorted: messages stamped with the same receive (log) time may be read back in
+    # either order; completeness is what is checked here, order by the replay test.
+    return sorted(stamp_to_ns(m.ros_msg.header.stamp) for m in
+                  read_ros2_messages(str(next(bag.glob("*.mcap"))), topics=[topic]))
 
 
 def test_bag_holds_every_instant_of_every_node_output(run):
