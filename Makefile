@@ -21,6 +21,9 @@ test: setup
 bench: setup
 	@$(BIN)/python bench/run_all.py
 
+bench-smoke: setup
+	@$(BIN)/python bench/run_all.py --smoke
+
 lock:
 	@scripts/lock.sh
 

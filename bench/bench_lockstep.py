@@ -6,8 +6,10 @@ Three ways of running the same controllers against the same pybullet plant, in o
   taken from the stamps (sim time) and arrival times (wall) of /joint_efforts between
   the start of the manoeuvre and the end of its settling time; CPU per node from
   /proc/<pid>/stat over the same span;
+- in-process graph: the same nodes in one process on one executor (not with --smoke);
 - harness: the pure modules in one process, no ROS (harness.closed_loop.run_maneuver);
-- the pure modules' cost per call (µs): what each node spends on the mathematics, to
+- the pure modules' cost per call (µs, best of 5 rounds): what each node spends on the
+  mathematics, to
   set beside the graph's per-cycle budget (a 12 ms control period holds 3
   measurements; at 2x real time the whole chain has 6 ms for them).
 Goal: the graph at least 2x faster than real time.
@@ -34,9 +36,49 @@ def harness_rate(maneuver: str, hold_time: float) -> dict:
     wall = time.perf_counter() - start
     sim = float(log.t[-1] - log.t[0])
     s = log.summary()
+    ends_up = ref.u[-1][2] > 0.0
+    final = s["final_angle_from_up_deg"] if ends_up else s["final_angle_from_hanging_deg"]
     return {"sim_s": sim, "wall_s": wall, "sim_per_wall": sim / wall,
             "success": bool(s["finite"] and s.get("max_angle_hold_deg", 0.0) < 2.0
-                            and s["final_angle_from_hanging_deg"] < 2.0)}
+                            and final < 2.0)}
+
+
+def inprocess_rate(maneuver: str, hold_time: float, settle: float) -> dict:
+    """The same nodes in one process on one executor (twokpi_bringup.inprocess): DDS
+    between the nodes still, but no process boundary and a single thread."""
+    benchlib.ros_environment()
+    import rclpy
+
+    from twokpi.nodes.swing_client import SwingClient
+    from twokpi_bringup.inprocess import build_graph
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    graph = build_graph(context)
+    client = SwingClient(context=context, settle_time=settle)
+    graph.executor.add_node(client)
+    sim = graph.nodes["sim"]
+    try:
+        spin = graph.executor.spin_once
+        deadline = time.monotonic() + 300.0
+        while not client.client.service_is_ready() and time.monotonic() < deadline:
+            spin(timeout_sec=0.1)
+        client.request(maneuver, 0.0, hold_time, 0.0)
+        while client.response is None and time.monotonic() < deadline:
+            spin(timeout_sec=0.1)
+        t0, sim0, cpu0 = time.monotonic(), sim.t_ns, time.process_time()
+        while not client.done and time.monotonic() < deadline:
+            spin(timeout_sec=0.1)
+        wall = time.monotonic() - t0
+        out = {"sim_per_wall": (sim.t_ns - sim0) / 1e9 / wall, "wall_s": wall,
+               "cpu_share": (time.process_time() - cpu0) / wall,
+               "success": bool(client.summary().get("success"))}
+    finally:
+        graph.executor.remove_node(client)
+        client.destroy_node()
+        graph.close()
+        context.try_shutdown()
+    return out
 
 
 def module_costs(repeat: int) -> dict:
@@ -60,23 +102,38 @@ def module_costs(repeat: int) -> dict:
     plant.set_torques([0.0, 1.0, 0.5])
     plant.advance(100)
 
-    def derive():
-        r = plant.encoders()
-        derivator.update(plant.time, r.counts, r.last_transition, r.last_direction)
+    readings = []
+    for _ in range(repeat):
         plant.advance(4)
+        r = plant.encoders()
+        readings.append((plant.time, r.counts, r.last_transition, r.last_direction))
+    cursor = iter(())
 
-    def per_call(fn, n=repeat):
+    def derive():
+        nonlocal cursor
+        reading = next(cursor, None)
+        if reading is None:  # start over with a fresh derivator
+            cursor = iter(readings)
+            derivator.reset()
+            reading = next(cursor)
+        derivator.update(*reading)
+
+    def per_call(fn, n=repeat, rounds=5):
+        # the best of a few rounds: the machine may be shared
         fn()
-        t = time.perf_counter()
-        for _ in range(n):
-            fn()
-        return (time.perf_counter() - t) / n * 1e6
+        best = float("inf")
+        for _ in range(rounds):
+            t = time.perf_counter()
+            for _ in range(n):
+                fn()
+            best = min(best, (time.perf_counter() - t) / n * 1e6)
+        return best
 
     try:
         step = per_call(plant.step, 4 * repeat)
         out = {
             "plant_step_with_encoders": step,
-            "derivator_update": per_call(derive) - 4 * step,
+            "derivator_update": per_call(derive),
             "pendulum_state": per_call(lambda: pendulum_state(model, q5, qd5)),
             "reference_sample": per_call(lambda: ref.sample(0.5)),
             "pendulum_loop_update": per_call(lambda: loop.update(q5, qd5, sample)),
@@ -99,6 +156,8 @@ def main(argv=None) -> int:
     results: dict = {"maneuver": maneuver, "hold_time": hold, "goal_graph_sim_per_wall": 2.0}
     results["module_us_per_call"] = module_costs(50 if args.smoke else 500)
     results["harness"] = harness_rate(maneuver, hold)
+    if not args.no_graph and not args.smoke:
+        results["inprocess"] = inprocess_rate(maneuver, hold, settle)
     if not args.no_graph:
         from graphlib import run_on_graph
 
@@ -107,15 +166,18 @@ def main(argv=None) -> int:
         results["graph"] = {
             "sim_per_wall": run.sim_rate(), "wall_s": run.wall_s,
             "sim_s": (run.end_ns - run.start_ns) / 1e9, "startup_s": run.startup_s,
-            "success": bool(run.outcome.get("success")),
+            "success": bool(run.outcome.get("success")), "outcome": run.outcome,
             "cpu_share": run.cpu, "cpu_share_total": sum(run.cpu.values()),
-            "cpu_share_bench_process": run.cpu_bench,
+            "cpu_share_bench_process": run.cpu_bench, "machine_during_run": run.machine,
             "latency_s": timing.get("latency_s", {}),
             "lockstep_timeouts": int(run.diagnostics.get("sim", {}).get("lockstep_timeouts", -1)),
             "exit_codes": run.exit_codes}
     path = benchlib.write_results(NAME, args, results)
     rows = [("harness (one process, no ROS)", results["harness"]["sim_per_wall"],
              results["harness"]["success"])]
+    if "inprocess" in results:
+        rows.insert(0, ("in-process graph (one executor)", results["inprocess"]["sim_per_wall"],
+                        results["inprocess"]["success"]))
     if "graph" in results:
         g = results["graph"]
         rows.insert(0, ("graph (a process per node)", g["sim_per_wall"], g["success"]))
@@ -132,6 +194,11 @@ def main(argv=None) -> int:
                   f"p99 {lat['p99'] * 1e3:.2f} ms")
     print(benchlib.table(("module", "µs per call"),
                          sorted(results["module_us_per_call"].items())))
+    load = results.get("graph", {}).get("machine_during_run")
+    if load:
+        print(f"machine during the run: {load['machine_busy_cores']:.2f} of "
+              f"{benchlib.os.cpu_count()} cores busy, {load['other_work_cores']:.2f} of them "
+              f"other work than this benchmark (steal {load['steal_cores']:.2f})")
     print(f"-> {path}")
     return 0
 

@@ -5,25 +5,23 @@ instant at once with the rest gravity torque, over real DDS: what is measured is
 node's own cost (physics, encoders, /clock, /encoders, ground truth, /tf, lockstep
 handshake), not the controllers'. Prints simulated seconds per wall second of both.
 
-    .venv/bin/python bench/bench_sim_node.py [--sim-seconds 10]
+    .venv/bin/python bench/bench_sim_node.py [--sim-seconds 10] [--smoke]
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import time
 
-from twokpi.rosenv import apply_ros_defaults
+import benchlib
 
-apply_ros_defaults()
+benchlib.ros_environment()  # loopback discovery, a ROS_DOMAIN_ID of our own
 
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from bench_plant import STEPS, raw_steps_per_second  # noqa: E402
+from bench_plant import raw_steps_per_second  # noqa: E402
 from twokpi.core.model import load_robot_model  # noqa: E402
 from twokpi.core.planner.maneuvers import plan  # noqa: E402
 from twokpi.nodes.convert import stamp_to_ns  # noqa: E402
@@ -49,6 +47,7 @@ class RestController(Node):
         if stamp_to_ns(msg.header.stamp) % self.control_ns == 0:
             out = JointState(name=self.names, effort=self.effort)
             out.header.stamp = msg.header.stamp
+            out.header.frame_id = "joint_controller"  # the sender a simulator may insist on
             self.pub.publish(out)
 
 
@@ -75,19 +74,25 @@ def sim_node_factor(sim_seconds: float) -> float:
         context.try_shutdown()
 
 
+NAME = "sim_node"
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = benchlib.parser(NAME, __doc__.split("\n\n")[0])
     parser.add_argument("--sim-seconds", type=float, default=10.0)
     args = parser.parse_args(argv)
+    sim_seconds = 1.0 if args.smoke else args.sim_seconds
+    steps = 2000 if args.smoke else 20000
     model = load_robot_model()
-    raw = raw_steps_per_second(model)
-    node = sim_node_factor(args.sim_seconds)
+    raw = raw_steps_per_second(model, steps)
+    node = sim_node_factor(sim_seconds)
     result = {"raw_pybullet_steps_per_s": raw, "raw_pybullet_real_time_factor": raw / 1000.0,
-              "sim_node_lockstep_real_time_factor": node, "raw_steps": STEPS,
-              "sim_seconds": args.sim_seconds}
+              "sim_node_lockstep_real_time_factor": node, "raw_steps": steps,
+              "sim_seconds": sim_seconds}
+    path = benchlib.write_results(NAME, args, result)
     print(f"raw pybullet, 1 ms steps:          {raw / 1000.0:7.1f} simulated s per wall s")
     print(f"sim node, lockstep, real DDS:      {node:7.1f} simulated s per wall s")
-    print(json.dumps(result))
+    print(f"-> {path}")
     return 0
 
 

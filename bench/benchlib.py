@@ -29,6 +29,7 @@ BENCH_DIR = Path(__file__).resolve().parent
 RESULTS_DIR = BENCH_DIR / "results"
 _DOMAIN_CANDIDATES = range(1, 102)  # Fast DDS ports below the ephemeral range on Linux
 _domain_lock: IO | None = None
+_LOAD_AT_START = os.getloadavg()  # when the benchmark's process started
 
 
 # -- ROS environment -----------------------------------------------------------------
@@ -83,7 +84,7 @@ def cpu_model() -> str:
 def machine_info() -> dict:
     return {"nproc": os.cpu_count(), "cpu_model": cpu_model(),
             "python": platform.python_version(), "platform": platform.platform(),
-            "loadavg_at_start": list(os.getloadavg()),
+            "loadavg_at_start": list(_LOAD_AT_START), "loadavg_at_end": list(os.getloadavg()),
             "note": "figures depend on the other work running on the machine"}
 
 
@@ -171,6 +172,21 @@ def cpu_seconds(pid: int) -> float | None:
     except OSError:
         return None
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime, stime
+
+
+def machine_cpu() -> tuple[float, float]:
+    """(busy, steal) CPU seconds of the whole machine so far, all cores (/proc/stat)."""
+    fields = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    user, nice, system, idle, iowait, irq, softirq, steal = (fields + [0] * 8)[:8]
+    return (user + nice + system + irq + softirq) / CLOCK_TICKS, steal / CLOCK_TICKS
+
+
+def machine_load(before: tuple, after: tuple, wall: float, ours: float) -> dict:
+    """Cores busy on the machine between two machine_cpu() readings, and how many of
+    them went to other work than `ours` (cores used by the benchmark's processes)."""
+    busy = (after[0] - before[0]) / wall
+    return {"machine_busy_cores": busy, "other_work_cores": max(0.0, busy - ours),
+            "steal_cores": (after[1] - before[1]) / wall}
 
 
 def cpu_snapshot(procs: dict) -> dict[str, float | None]:

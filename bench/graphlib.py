@@ -20,7 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
-from benchlib import cpu_share, cpu_snapshot, ros_environment
+from benchlib import cpu_share, cpu_snapshot, machine_cpu, machine_load, ros_environment
+
+
+#: Plan requests before giving up on a graph that refuses them, and the wall seconds
+#: to wait before each for every node to report OK.
+REQUEST_ATTEMPTS = 5
+HEALTHY_WAIT = 10.0
+GRAPH_NODES = ("sim", "derivator", "pendulum_controller", "joint_controller", "planner")
+#: Topics the probe must have matched before it asks for the manoeuvre.
+PROBED = ("/pendulum_state", "/joint_efforts", "/ground_truth/joint_states")
 
 
 @dataclass
@@ -37,6 +46,10 @@ class GraphRun:
     cpu: dict = field(default_factory=dict)          # node -> share of one core
     cpu_bench: float = 0.0
     exit_codes: dict = field(default_factory=dict)
+    states: list = field(default_factory=list)       # PendulumState messages (keep_states)
+    efforts: list = field(default_factory=list)      # JointState efforts (keep_states)
+    truth: list = field(default_factory=list)        # ground-truth JointState (ground_truth)
+    machine: dict = field(default_factory=dict)      # cores busy, other work (benchlib)
 
     def sim_rate(self, t0_ns: int | None = None, t1_ns: int | None = None) -> float:
         """Simulated seconds per wall second between two sim times (default: the run)."""
@@ -55,11 +68,21 @@ class GraphRun:
 
 def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
                  timeout: float = 90.0, log_dir: Path | None = None, overrides=None,
-                 on_progress=None) -> GraphRun:
-    """Start the graph, run `maneuver`, measure it, stop the graph (always)."""
+                 on_progress=None, keep_states: bool = False,
+                 ground_truth: bool = False, start_delay: float = 0.0,
+                 fifo_priority: int = 0) -> GraphRun:
+    """Start the graph, run `maneuver`, measure it, stop the graph (always).
+
+    keep_states: keep every /pendulum_state and /joint_efforts message (run.states,
+    run.efforts); ground_truth: also subscribe to /ground_truth/joint_states (run.truth:
+    one more subscriber at the measurement rate, so not for speed measurements);
+    start_delay: sim seconds between the /plan answer and the start (0: the planner's);
+    fifo_priority: run every thread of the node processes under SCHED_FIFO at this
+    priority (needs CAP_SYS_NICE; the kernel's RT throttling keeps 5 % for the rest).
+    """
     ros_environment()
     import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rclpy.executors import SingleThreadedExecutor
 
     from twokpi.nodes.qos import STREAM
@@ -67,24 +90,47 @@ def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
     from twokpi.nodes.convert import stamp_to_ns
     from twokpi_bringup.graph import Graph
 
+    own_diagnostics = not hasattr(SwingClient, "_on_diagnostics")
+
     class TimedSwingClient(SwingClient):
-        """The SwingClient, also noting when each effort command arrives (wall)."""
+        """The SwingClient, also noting when each effort command arrives (wall), and
+        every /diagnostics (through its own subscription if it has one)."""
 
         def __init__(self, *a, **kw):
             self.effort_log: list[tuple[float, int]] = []
+            self.efforts: list = [] if keep_states else _Discard()
+            self.states: list = []
             super().__init__(*a, **kw)
+            if own_diagnostics:
+                self.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics,
+                                         STREAM)
 
-        def _on_effort(self, msg):
+        def _on_effort(self, msg, *rest):
             self.effort_log.append((time.monotonic(), stamp_to_ns(msg.header.stamp)))
-            super()._on_effort(msg)
+            self.efforts.append(msg)
+            super()._on_effort(msg, *rest)
+
+        def _on_state(self, msg, *rest):
+            if keep_states:
+                self.states.append(msg)
+            super()._on_state(msg, *rest)
+
+        def _on_diagnostics(self, msg, *rest):
+            on_diagnostics(msg)
+            if not own_diagnostics:
+                super()._on_diagnostics(msg, *rest)
 
     diagnostics: dict[str, dict] = {}
     sim_history: list = []
+    refusals: list[str] = []
+
+    levels: dict[str, object] = {}
 
     def on_diagnostics(msg: DiagnosticArray) -> None:
         for status in msg.status:
             values = {kv.key: kv.value for kv in status.values}
             diagnostics[status.name] = values
+            levels[status.name] = status.level
             if status.name == "sim":
                 sim_history.append((time.monotonic(), values))
 
@@ -95,21 +141,55 @@ def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
     try:
         started = time.monotonic()
         graph.start()
+        if fifo_priority:
+            set_fifo(graph.procs, fifo_priority)  # threads made later inherit it
         graph.wait_ready(context, timeout=timeout)
+        if fifo_priority:
+            set_fifo(graph.procs, fifo_priority)
         startup = time.monotonic() - started
         client = TimedSwingClient(context=context, settle_time=settle, progress=on_progress)
-        client.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, STREAM)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(client)
+        truth: list = []
+        if ground_truth:
+            from sensor_msgs.msg import JointState
+
+            client.create_subscription(JointState, "/ground_truth/joint_states",
+                                       truth.append, STREAM)
         if not client.client.wait_for_service(timeout_sec=30.0):
             raise RuntimeError("no /plan service")
-        client.request(maneuver, 0.0, hold_time, 0.0)
-        while client.response is None:
-            executor.spin_once(timeout_sec=0.1)
-            if graph.dead():
-                raise RuntimeError(f"a node died: {graph.dead()}")
+        # Every subscription of the probe matched before the request, so that it sees
+        # the manoeuvre from its first sample (DDS matching trails the graph view).
+        until = time.monotonic() + 20.0
+        while time.monotonic() < until and not all(
+                sub.get_publisher_count() > 0 for sub in client.subscriptions
+                if sub.topic_name in PROBED):
+            executor.spin_once(timeout_sec=0.05)
+        for _ in range(5):
+            executor.spin_once(timeout_sec=0.05)
+        healthy_wait = time.monotonic()
+        for attempt in range(REQUEST_ATTEMPTS):
+            # A graph still settling after its start (a node reporting WARN or ERROR)
+            # may refuse the plan: wait for every node to be OK, and ask again.
+            until = time.monotonic() + HEALTHY_WAIT
+            while time.monotonic() < until and not all(
+                    levels.get(n) == DiagnosticStatus.OK for n in GRAPH_NODES):
+                executor.spin_once(timeout_sec=0.1)
+            client.request(maneuver, 0.0, hold_time, start_delay)
+            while client.response is None:
+                executor.spin_once(timeout_sec=0.1)
+                if graph.dead():
+                    raise RuntimeError(f"a node died: {graph.dead()}")
+            if client.response.success or attempt == REQUEST_ATTEMPTS - 1:
+                break
+            refusals.append(client.response.message)
+            client.response, client.future, client.done = None, None, False
+            time.sleep(1.0)
+        if not client.response.success:
+            raise RuntimeError(f"/plan refused {maneuver}: {client.response.message}")
         t_answer = time.monotonic()
-        cpu0, bench0 = cpu_snapshot(graph.procs), time.process_time()
+        healthy_wait = t_answer - healthy_wait
+        cpu0, bench0, mach0 = cpu_snapshot(graph.procs), time.process_time(), machine_cpu()
         deadline = t_answer + 10.0 * (client.response.duration + settle) + 60.0
         while not client.done:
             executor.spin_once(timeout_sec=0.1)
@@ -118,19 +198,25 @@ def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
             if time.monotonic() > deadline:
                 raise RuntimeError("the manoeuvre did not end in time")
         wall = time.monotonic() - t_answer
-        cpu1, bench1 = cpu_snapshot(graph.procs), time.process_time()
+        cpu1, bench1, mach1 = cpu_snapshot(graph.procs), time.process_time(), machine_cpu()
         # one more round of diagnostics, for the simulator's figures at the end
         until = time.monotonic() + 1.2
         n_seen = len(sim_history)
         while time.monotonic() < until and len(sim_history) == n_seen:
             executor.spin_once(timeout_sec=0.1)
-        outcome = client.summary()
+        outcome = {**client.summary(), "refusals_before_start": refusals,
+                   "wall_s_from_ready_to_answer": healthy_wait,
+                   "node_levels_at_request": {n: int.from_bytes(bytes(levels.get(n, b"\xff")), "big")
+                                              for n in GRAPH_NODES}}
         log = np.array(client.effort_log, dtype=float).reshape(-1, 2)
         run = GraphRun(outcome=outcome, startup_s=startup, wall_s=wall,
                        start_ns=client.start_ns, end_ns=client.end_ns,
                        effort_wall=log[:, 0], effort_stamp_ns=log[:, 1].astype(np.int64),
                        diagnostics=dict(diagnostics), sim_history=sim_history,
-                       cpu=cpu_share(cpu0, cpu1, wall), cpu_bench=(bench1 - bench0) / wall)
+                       cpu=cpu_share(cpu0, cpu1, wall), cpu_bench=(bench1 - bench0) / wall,
+                       states=client.states, efforts=list(client.efforts), truth=truth)
+        run.machine = machine_load(mach0, mach1, wall,
+                                   sum(run.cpu.values()) + run.cpu_bench)
         executor.remove_node(client)
     finally:
         if client is not None:
@@ -139,6 +225,27 @@ def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
         context.try_shutdown()
     run.exit_codes = codes
     return run
+
+
+def set_fifo(procs: dict, priority: int) -> None:
+    """SCHED_FIFO at `priority` for every thread of the given processes."""
+    import os
+
+    for p in procs.values():
+        try:
+            tids = [int(t) for t in os.listdir(f"/proc/{p.pid}/task")]
+        except OSError:
+            continue
+        for tid in tids:
+            try:
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+            except (PermissionError, ProcessLookupError) as err:
+                raise RuntimeError(f"SCHED_FIFO for {p.pid}: {err}") from err
+
+
+class _Discard(list):
+    def append(self, _):
+        pass
 
 
 def period_stats(wall_times, nominal: float) -> dict:

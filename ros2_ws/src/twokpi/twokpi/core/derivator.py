@@ -31,6 +31,8 @@ difference of quantized angles; through reversals (0.01 sin 2πt rad/s) 0.0011 a
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: Events kept per joint; with τ = 4 ms and at most one event per 4 ms measurement the
@@ -42,21 +44,28 @@ MAX_AGE_OVER_TAU = 30.0
 
 
 class Derivator:
-    """Per-joint event filter; `update` is called at every measurement (4 ms)."""
+    """Per-joint event filter; `update` is called at every measurement (4 ms).
+
+    The events are kept in plain lists and the fit is summed in floats: with at most
+    HISTORY events per joint, Python arithmetic is several times faster than numpy
+    on arrays of a few elements (the node runs this at every measurement).
+    """
 
     def __init__(self, resolution, tau: float = 0.004, clock: float = 800e-9):
         self.resolution = np.asarray(resolution, dtype=float)
         self.tau = float(tau)
         self.clock = float(clock)
-        n = len(self.resolution)
-        self._t = np.zeros((n, HISTORY))
-        self._angle = np.zeros((n, HISTORY))
-        self._n_events = np.zeros(n, dtype=int)
-        self._last_stamp = np.full(n, np.nan)
+        self._res = self.resolution.tolist()
+        n = len(self._res)
+        self._t: list[list[float]] = [[] for _ in range(n)]
+        self._angle: list[list[float]] = [[] for _ in range(n)]
+        self._last_stamp = [math.nan] * n
 
     def reset(self) -> None:
-        self._n_events[:] = 0
-        self._last_stamp[:] = np.nan
+        for j in range(len(self._res)):
+            self._t[j].clear()
+            self._angle[j].clear()
+        self._last_stamp = [math.nan] * len(self._res)
 
     def update(self, t_meas, counts, last_transition, last_direction):
         """Angle (rad) and velocity (rad/s) of each joint at the measurement time.
@@ -64,20 +73,20 @@ class Derivator:
         `last_transition` are times in the same clock as `t_meas`; `last_direction`
         is +1 (count went up), −1 (down) or 0 (no transition yet).
         """
-        counts = np.asarray(counts)
-        last_transition = np.asarray(last_transition, dtype=float)
-        last_direction = np.asarray(last_direction)
-        n = len(self.resolution)
-        angle = np.empty(n)
-        velocity = np.empty(n)
+        counts, last_transition, last_direction = (
+            x.tolist() if isinstance(x, np.ndarray) else list(x)
+            for x in (counts, last_transition, last_direction))
+        t_meas = float(t_meas)
+        n = len(self._res)
+        angle = [0.0] * n
+        velocity = [0.0] * n
         for j in range(n):
             angle[j], velocity[j] = self._joint(
-                j, float(t_meas), int(counts[j]), last_transition[j], int(last_direction[j])
-            )
-        return angle, velocity
+                j, t_meas, int(counts[j]), float(last_transition[j]), int(last_direction[j]))
+        return np.array(angle), np.array(velocity)
 
     def _joint(self, j, t_meas, count, t_tr, direction):
-        res = self.resolution[j]
+        res = self._res[j]
         low = count * res
         if direction == 0:
             return low + 0.5 * res, 0.0
@@ -86,11 +95,11 @@ class Derivator:
             # left count + 1, i.e. crossed (count + 1)·res.
             self._push(j, t_tr, (count + (direction < 0)) * res)
             self._last_stamp[j] = t_tr
-        k = self._n_events[j]
-        if k < 2:
+        ts, angles = self._t[j], self._angle[j]
+        if len(ts) < 2:
             return low + 0.5 * res, 0.0
-        since = max(t_meas - self._t[j, k - 1], 0.0)
-        a1, a2 = self._fit(self._t[j, :k], self._angle[j, :k])
+        since = max(t_meas - ts[-1], 0.0)
+        a1, a2 = self._fit(ts, angles)
         v = a1 + 2.0 * a2 * since
         moved = (a1 + a2 * since) * since
         if direction * moved < 0.0:
@@ -101,18 +110,15 @@ class Derivator:
         quiet = since - self.clock
         if quiet > 0.0 and direction * v > res / quiet:
             v = direction * res / quiet
-        a = self._angle[j, k - 1] + moved
+        a = angles[-1] + moved
         return min(max(a, low), low + res), v
 
     def _push(self, j, t, a):
-        k = self._n_events[j]
-        if k == HISTORY:
-            self._t[j, :-1] = self._t[j, 1:]
-            self._angle[j, :-1] = self._angle[j, 1:]
-            k -= 1
-        self._t[j, k] = t
-        self._angle[j, k] = a
-        self._n_events[j] = k + 1
+        ts, angles = self._t[j], self._angle[j]
+        if len(ts) == HISTORY:
+            del ts[0], angles[0]
+        ts.append(t)
+        angles.append(a)
 
     def _fit(self, t, a):
         """θ ≈ θ_n + a1·(t − t_n) + a2·(t − t_n)² through the newest event n (exact).
@@ -122,13 +128,22 @@ class Derivator:
         scaled by the last interval h so the sums stay of order one. With one older
         event the fit is the line through both.
         """
-        h = t[-1] - t[-2]
-        x = (t[:-1] - t[-1]) / h  # x[-1] = −1
-        y = a[:-1] - a[-1]
-        w = np.exp(-np.minimum((x[-1] - x) * h / self.tau, MAX_AGE_OVER_TAU))
-        s2, s3, s4 = ((w * x**p).sum() for p in (2, 3, 4))
-        r1, r2 = (w * x * y).sum(), (w * x**2 * y).sum()
+        t_n, a_n = t[-1], a[-1]
+        h = t_n - t[-2]
+        x_last = (t[-2] - t_n) / h  # = −1
+        tau = self.tau
+        s2 = s3 = s4 = r1 = r2 = 0.0
+        for t_i, a_i in zip(t[:-1], a[:-1]):
+            x = (t_i - t_n) / h
+            y = a_i - a_n
+            w = math.exp(-min((x_last - x) * h / tau, MAX_AGE_OVER_TAU))
+            x2 = x * x
+            s2 += w * x2
+            s3 += w * x**3
+            s4 += w * x**4
+            r1 += w * x * y
+            r2 += w * x2 * y
         det = s2 * s4 - s3 * s3
-        if len(x) == 1 or det <= 1e-12 * s2 * s4:
+        if len(t) == 2 or det <= 1e-12 * s2 * s4:
             return r1 / s2 / h, 0.0
         return (r1 * s4 - r2 * s3) / det / h, (s2 * r2 - s3 * r1) / det / h**2

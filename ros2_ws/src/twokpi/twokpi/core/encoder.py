@@ -87,43 +87,73 @@ class IncrementalEncoder:
         self.clock_period = float(clock_period)
         self._res_list = self.resolution.tolist()
         q = np.zeros_like(self.resolution) if q_initial is None else np.asarray(q_initial)
-        self._counts = np.floor(q / self.resolution).astype(np.int64)
-        self._last_t = np.full(self.resolution.shape, np.nan)
-        self._last_dir = np.zeros(self.resolution.shape, np.int8)
+        # Plain lists: the update runs for every joint at every physics step.
+        self._counts = np.floor(q / self.resolution).astype(np.int64).tolist()
+        self._last_t = [math.nan] * len(self._res_list)
+        self._last_dir = [0] * len(self._res_list)
 
     def update(self, t0: float, q0, qd0, t1: float, q1, qd1) -> None:
         """Register the motion from (t0, q0, q̇0) to (t1, q1, q̇1), one physics step.
 
         Handles any number of transitions, reversals inside the step and standstill.
         """
+        self.update_floats(t0, *(x.tolist() if isinstance(x, np.ndarray)
+                                 else np.asarray(x, float).tolist() for x in (q0, qd0)),
+                           t1, *(x.tolist() if isinstance(x, np.ndarray)
+                                 else np.asarray(x, float).tolist() for x in (q1, qd1)))
+
+    def update_floats(self, t0: float, q0: list, qd0: list, t1: float, q1: list,
+                      qd1: list) -> None:
+        """`update` with lists of floats (the plant's per-step path, no conversions).
+
+        The common case, no count transition and no reversal inside the step, costs a
+        floor and the roots of the cubic's derivative (the test of _critical_points,
+        inlined); a transition goes through the monotone pieces as before.
+        """
         h = t1 - t0
-        s_tol = _TIME_TOL / h
-        samples = (np.asarray(x, float).tolist() for x in (q0, qd0, q1, qd1))
-        for j, (res, a0, v0, a1, v1) in enumerate(zip(self._res_list, *samples)):
-            k_end = math.floor(a1 / res)
-            self._counts[j] = k_end
-            c = _hermite(a0, v0, a1, v1, h)
-            inner = _critical_points(c)
-            if not inner and math.floor(a0 / res) == k_end:
+        counts = self._counts
+        floor = math.floor
+        for j, (res, a0, v0, a1, v1) in enumerate(zip(self._res_list, q0, qd0, q1, qd1)):
+            k_end = floor(a1 / res)
+            counts[j] = k_end
+            # _hermite and _critical_points, inlined
+            c1 = h * v0
+            c2 = 3.0 * (a1 - a0) - h * (2.0 * v0 + v1)
+            c3 = 2.0 * (a0 - a1) + h * (v0 + v1)
+            qa, qb = 3.0 * c3, 2.0 * c2
+            if abs(qa) <= 1e-12 * max(abs(qb), abs(c1), 1e-300):
+                roots = (-c1 / qb,) if qb != 0.0 else ()
+            else:
+                disc = qb * qb - 4.0 * qa * c1
+                if disc < 0.0:
+                    roots = ()
+                else:
+                    r = math.sqrt(disc)
+                    qq = -0.5 * (qb + math.copysign(r, qb))
+                    roots = (qq / qa, c1 / qq) if qq != 0.0 else (qq / qa,)
+            inner = sorted(x for x in roots if 0.0 < x < 1.0) if roots else roots
+            if not inner and floor(a0 / res) == k_end:
                 continue
-            knots = [0.0, *inner, 1.0]
-            values = [a0, *(_cubic(c, s) for s in inner), a1]
-            # Walk the monotone pieces backwards: only the last transition is kept.
-            for i in range(len(knots) - 2, -1, -1):
-                k_start, k_stop = (math.floor(values[i] / res),
-                                   math.floor(values[i + 1] / res))
-                if k_start == k_stop:
-                    continue
-                rising = k_stop > k_start
-                level = (k_stop if rising else k_stop + 1) * res
-                s = _crossing(c, level, knots[i], knots[i + 1], values[i], values[i + 1],
-                              s_tol)
-                self._last_t[j] = math.floor((t0 + s * h) / self.clock_period) \
-                    * self.clock_period
-                self._last_dir[j] = 1 if rising else -1
-                break
+            self._transition(j, res, t0, h, (a0, c1, c2, c3), inner, a0, a1)
+
+    def _transition(self, j, res, t0, h, c, inner, a0, a1) -> None:
+        knots = [0.0, *inner, 1.0]
+        values = [a0, *(_cubic(c, s) for s in inner), a1]
+        # Walk the monotone pieces backwards: only the last transition is kept.
+        for i in range(len(knots) - 2, -1, -1):
+            k_start, k_stop = (math.floor(values[i] / res), math.floor(values[i + 1] / res))
+            if k_start == k_stop:
+                continue
+            rising = k_stop > k_start
+            level = (k_stop if rising else k_stop + 1) * res
+            s = _crossing(c, level, knots[i], knots[i + 1], values[i], values[i + 1],
+                          _TIME_TOL / h)
+            self._last_t[j] = math.floor((t0 + s * h) / self.clock_period) * self.clock_period
+            self._last_dir[j] = 1 if rising else -1
+            break
 
     def reading(self) -> EncoderReading:
         """A copy of the current counts and last transitions."""
-        return EncoderReading(self._counts.copy(), self._last_t.copy(),
-                              self._last_dir.copy(), self.resolution.copy())
+        return EncoderReading(np.array(self._counts, dtype=np.int64),
+                              np.array(self._last_t, dtype=float),
+                              np.array(self._last_dir, dtype=np.int8), self.resolution.copy())

@@ -37,18 +37,84 @@ class _ArmFrames:
     r_c: np.ndarray       # Cardan base frame C
 
 
-def _arm_frames(model: RobotModel, q_arm) -> _ArmFrames:
-    rot, pos = np.eye(3), np.zeros(3)
-    axes, points = [], []
-    for joint, q in zip(model.chain[:3], q_arm):
-        pos = pos + rot @ joint.origin_xyz
-        rot = rot @ joint.origin_rot
-        axes.append(rot @ joint.axis)
-        points.append(pos)
-        rot = rot @ _rot(joint.axis, q)
+# The per-sample functions below run at every measurement in the controllers: they
+# work on plain floats (3-tuples and row-major 9-tuples), several times faster than
+# numpy on 3-vectors, with the per-joint constants of the chain computed once per model.
+def _mm(a, b):
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = a
+    b0, b1, b2, b3, b4, b5, b6, b7, b8 = b
+    return (a0 * b0 + a1 * b3 + a2 * b6, a0 * b1 + a1 * b4 + a2 * b7, a0 * b2 + a1 * b5 + a2 * b8,
+            a3 * b0 + a4 * b3 + a5 * b6, a3 * b1 + a4 * b4 + a5 * b7, a3 * b2 + a4 * b5 + a5 * b8,
+            a6 * b0 + a7 * b3 + a8 * b6, a6 * b1 + a7 * b4 + a8 * b7, a6 * b2 + a7 * b5 + a8 * b8)
+
+
+def _mv(a, v):
+    x, y, z = v
+    return (a[0] * x + a[1] * y + a[2] * z, a[3] * x + a[4] * y + a[5] * z,
+            a[6] * x + a[7] * y + a[8] * z)
+
+
+def _cross3(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _flat(m) -> tuple:
+    return tuple(float(x) for x in np.asarray(m, float).ravel())
+
+
+@dataclass(frozen=True)
+class _Chain:
+    """Per arm joint: (origin_xyz, origin_rot, origin_rot·axis, origin_rot·K, origin_rot·K²)
+    with K the cross-product matrix of the axis, so that origin_rot·R(axis, q) =
+    origin_rot + sin q·(origin_rot·K) + (1 − cos q)·(origin_rot·K²) (Rodrigues); and the
+    Cardan joint's origin."""
+
+    joints: tuple
+    cardan_xyz: tuple
+    cardan_rot: tuple
+
+
+@lru_cache(maxsize=8)
+def _chain(model: RobotModel) -> _Chain:
+    joints = []
+    for joint in model.chain[:3]:
+        a = joint.axis
+        k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+        o = joint.origin_rot
+        joints.append((_flat(joint.origin_xyz), _flat(o), _flat(o @ a), _flat(o @ k),
+                       _flat(o @ k @ k)))
     cardan = model.chain[3]
-    return _ArmFrames(np.array(axes), np.array(points), pos + rot @ cardan.origin_xyz,
-                      rot @ cardan.origin_rot)
+    return _Chain(tuple(joints), _flat(cardan.origin_xyz), _flat(cardan.origin_rot))
+
+
+def _as_floats(x) -> list:
+    return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
+
+
+def _frames(model: RobotModel, q_arm):
+    """(axes, points, S, R_C) of the arm as floats: 3-tuples and a row-major 9-tuple."""
+    chain = _chain(model)
+    rot = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    pos = (0.0, 0.0, 0.0)
+    axes, points = [], []
+    for (xyz, o, o_axis, o_k, o_k2), q in zip(chain.joints, q_arm):
+        d = _mv(rot, xyz)
+        pos = (pos[0] + d[0], pos[1] + d[1], pos[2] + d[2])
+        axes.append(_mv(rot, o_axis))
+        points.append(pos)
+        sq, vq = math.sin(q), 1.0 - math.cos(q)
+        rot = _mm(rot, (o[0] + sq * o_k[0] + vq * o_k2[0], o[1] + sq * o_k[1] + vq * o_k2[1],
+                        o[2] + sq * o_k[2] + vq * o_k2[2], o[3] + sq * o_k[3] + vq * o_k2[3],
+                        o[4] + sq * o_k[4] + vq * o_k2[4], o[5] + sq * o_k[5] + vq * o_k2[5],
+                        o[6] + sq * o_k[6] + vq * o_k2[6], o[7] + sq * o_k[7] + vq * o_k2[7],
+                        o[8] + sq * o_k[8] + vq * o_k2[8]))
+    d = _mv(rot, chain.cardan_xyz)
+    return axes, points, (pos[0] + d[0], pos[1] + d[1], pos[2] + d[2]), _mm(rot, chain.cardan_rot)
+
+
+def _arm_frames(model: RobotModel, q_arm) -> _ArmFrames:
+    axes, points, s, r_c = _frames(model, _as_floats(q_arm))
+    return _ArmFrames(np.array(axes), np.array(points), np.array(s), np.array(r_c).reshape(3, 3))
 
 
 def forward_s(model: RobotModel, q_arm) -> np.ndarray:
@@ -58,8 +124,9 @@ def forward_s(model: RobotModel, q_arm) -> np.ndarray:
 
 def jacobian_s(model: RobotModel, q_arm) -> np.ndarray:
     """dS/dq_arm (3, 3): column i is a_i × (S − p_i) for the revolute joint i."""
-    f = _arm_frames(model, q_arm)
-    return np.cross(f.axes, f.s - f.points).T
+    axes, points, s, _ = _frames(model, _as_floats(q_arm))
+    cols = [_cross3(a, (s[0] - p[0], s[1] - p[1], s[2] - p[2])) for a, p in zip(axes, points)]
+    return np.array(cols).T
 
 
 def _parent_angular_velocities(axes: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -218,18 +285,39 @@ def pendulum_state(model: RobotModel, q5, qd5):
     """(S, u, H, V_H) of a joint state, with the arm's frames computed once.
 
     The same quantities as forward_s, pendulum_direction, oscillation_centre and
-    oscillation_centre_velocity; this is the controller's per-measurement path.
+    oscillation_centre_velocity; this is the controller's per-measurement path, in
+    plain floats (about 15 µs against 170 µs with numpy on 3-vectors).
     """
-    q5, qd5 = np.asarray(q5, float), np.asarray(qd5, float)
-    f = _arm_frames(model, q5[:3])
+    q, qd = _as_floats(q5), _as_floats(qd5)
+    axes, points, s, r_c = _frames(model, q[:3])
+    e1, e2, e3, sign, k_e2, kk_e2 = _fast_triad(model)
+    c1, s1, c2, s2 = math.cos(q[3]), math.sin(q[3]), math.cos(q[4]), math.sin(q[4])
+    ss2, ss1 = sign * s2, sign * s1
+    u = _mv(r_c, tuple(ss2 * a + c2 * (c1 * c - ss1 * b) for a, b, c in zip(e1, e2, e3)))
+    a1 = _mv(r_c, e1)
+    v1 = 1.0 - c1
+    a2 = _mv(r_c, tuple(b + s1 * k + v1 * kk for b, k, kk in zip(e2, k_e2, kk_e2)))
+    w0, w1, w2 = qd[0], qd[1], qd[2]
+    x, y = qd[3], qd[4]
+    rate = [axes[0][i] * w0 + axes[1][i] * w1 + axes[2][i] * w2 + a1[i] * x + a2[i] * y
+            for i in range(3)]
+    v_s = [0.0, 0.0, 0.0]
+    for a, p, w in zip(axes, points, (w0, w1, w2)):
+        c = _cross3(a, (s[0] - p[0], s[1] - p[1], s[2] - p[2]))
+        v_s = [v_s[0] + c[0] * w, v_s[1] + c[1] * w, v_s[2] + c[2] * w]
+    u_dot = _cross3(rate, u)
+    l_h = model.l_h
+    return (np.array(s), np.array(u), np.array([s[i] + l_h * u[i] for i in range(3)]),
+            np.array([v_s[i] + l_h * u_dot[i] for i in range(3)]))
+
+
+@lru_cache(maxsize=8)
+def _fast_triad(model: RobotModel):
+    """The Cardan triad as floats, with e1 × e2 and e1 × (e1 × e2) for R(e1, φ1)·e2."""
     t = _triad(model)
-    u = f.r_c @ _local_direction(t, q5[3:])
-    a1 = f.r_c @ t.e1
-    a2 = f.r_c @ _rot(t.e1, q5[3]) @ t.e2
-    omega = f.axes.T @ qd5[:3]
-    v_s = np.cross(f.axes, f.s - f.points).T @ qd5[:3]
-    u_dot = np.cross(omega + a1 * qd5[3] + a2 * qd5[4], u)
-    return f.s, u, f.s + model.l_h * u, v_s + model.l_h * u_dot
+    k_e2 = np.cross(t.e1, t.e2)
+    return (_flat(t.e1), _flat(t.e2), _flat(t.e3), t.sign, _flat(k_e2),
+            _flat(np.cross(t.e1, k_e2)))
 
 
 @dataclass(frozen=True)

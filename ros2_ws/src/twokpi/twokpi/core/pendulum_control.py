@@ -26,6 +26,7 @@ one phase to the next.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,42 +96,70 @@ class PendulumController:
 
     def poles(self, s_r_dot: float) -> tuple[float, float, float]:
         """σ1, σ2, σ3 (m/s) with σ_i·ṡ_r < 0: |σ_i| = τ_i g (the note)."""
-        sign = -np.sign(s_r_dot) if s_r_dot != 0.0 else -1.0
+        if s_r_dot > 0.0:
+            sign = -1.0
+        elif s_r_dot < 0.0:
+            sign = 1.0
+        else:  # 0 (hanging by convention), or NaN, which propagates as with np.sign
+            sign = -1.0 if s_r_dot == 0.0 else s_r_dot
         if "no_pole_flip" in self._printed:
             sign = 1.0
         return tuple(sign * t * self.g for t in self.tau)
 
     def update(self, dt: float, h, v_h, s, ref: ReferenceSample):
         """V (m/s), the velocity set-point of S, and the diagnostics; then advance ξ, ζ
-        by `dt` (the time to the next call) with the derivatives taken at this instant."""
-        h, v_h, s = (np.asarray(x, dtype=float) for x in (h, v_h, s))
-        u = (h - s) / np.linalg.norm(h - s)
-        v_perp = v_h - (v_h @ u) * u
+        by `dt` (the time to the next call) with the derivatives taken at this instant.
+
+        Plain float arithmetic on the 3-vectors (it runs at every measurement): the
+        same operations in the same order as the vector formulas of the module doc.
+        """
+        h, v_h, s = _floats(h), _floats(v_h), _floats(s)
+        d = [h[0] - s[0], h[1] - s[1], h[2] - s[2]]
+        norm = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        u = [d[0] / norm, d[1] / norm, d[2] / norm]
+        vu = _dot(v_h, u)
+        v_perp = [v_h[i] - vu * u[i] for i in range(3)]
         if self.zeta is None:
-            self.zeta = float(v_h @ u)
-        s_r_dot = ref.s_r_dot
-        e = v_h - ref.h_d1
-        p = h - ref.h
+            self.zeta = vu
+        s_r_dot = float(ref.s_r_dot)
+        h_r, v_r, u_r, u_r_d1 = (_floats(x) for x in (ref.h, ref.h_d1, ref.u, ref.u_d1))
+        e = [v_h[i] - v_r[i] for i in range(3)]
+        p = [h[i] - h_r[i] for i in range(3)]
         sigma1, sigma2, sigma3 = self.poles(s_r_dot)
         lam1 = 1.0 / sigma1 + 1.0 / sigma2
         lam2 = -1.0 / (sigma1 * sigma2)
+        xi = self.xi
         # [V_P^r]' = u^r; the printed [V_H^r]' = A^r/ṡ_r differs by g/ṡ_r
-        lam1_term = (s_r_dot * self.xi * u - ref.h_d2 if "lambda1_vh" in self._printed
-                     else s_r_dot * (self.xi * u - ref.u))
+        if "lambda1_vh" in self._printed:
+            a_r = _floats(ref.h_d2)
+            lam1_term = [s_r_dot * xi * u[i] - a_r[i] for i in range(3)]
+        else:
+            lam1_term = [s_r_dot * (xi * u[i] - u_r[i]) for i in range(3)]
         pos_sign = -1.0 if "position_sign" in self._printed else 1.0
-        big_e = (ref.u_d1 + lam1 * lam1_term
-                 + lam2 * s_r_dot * (e - pos_sign * p * s_r_dot / sigma3))
-        xi_dot = float(u @ big_e)
-        w_perp = (big_e - xi_dot * u) / self.xi
-        v_set = self.zeta * u + v_perp - self.l_h * w_perp
-        zeta_dot = float(self.g_vec @ u + v_perp @ w_perp + self.xi * s_r_dot)
+        k2 = lam2 * s_r_dot
+        big_e = [u_r_d1[i] + lam1 * lam1_term[i]
+                 + k2 * (e[i] - pos_sign * p[i] * s_r_dot / sigma3) for i in range(3)]
+        xi_dot = _dot(u, big_e)
+        w_perp = [(big_e[i] - xi_dot * u[i]) / xi for i in range(3)]
+        zeta = self.zeta
+        v_set = np.array([zeta * u[i] + v_perp[i] - self.l_h * w_perp[i] for i in range(3)])
+        zeta_dot = -self.g * u[2] + _dot(v_perp, w_perp) + xi * s_r_dot
+        u_arr = np.array(u)
         diag = PendulumDiagnostics(
-            t=ref.t, mode=rest_mode(ref), h=h, v_h=v_h, u=u, s=s,
-            position_error=p, velocity_error=e,
-            angle_error=float(np.arccos(np.clip(u @ ref.u, -1.0, 1.0))),
-            angle_from_up=float(np.arccos(np.clip(u @ UP, -1.0, 1.0))),
-            xi=self.xi, zeta=self.zeta, s_r_dot=s_r_dot, v_setpoint=v_set,
+            t=ref.t, mode=rest_mode(ref), h=np.array(h), v_h=np.array(v_h), u=u_arr,
+            s=np.array(s), position_error=np.array(p), velocity_error=np.array(e),
+            angle_error=math.acos(max(-1.0, min(1.0, _dot(u, u_r)))),
+            angle_from_up=math.acos(max(-1.0, min(1.0, u[2]))),
+            xi=xi, zeta=zeta, s_r_dot=s_r_dot, v_setpoint=v_set,
         )
-        self.xi += dt * xi_dot
-        self.zeta += dt * zeta_dot
+        self.xi = xi + dt * xi_dot
+        self.zeta = zeta + dt * zeta_dot
         return v_set, diag
+
+
+def _floats(x) -> list:
+    return x.tolist() if isinstance(x, np.ndarray) else [float(v) for v in x]
+
+
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]

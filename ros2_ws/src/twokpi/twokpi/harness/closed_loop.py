@@ -13,6 +13,8 @@ The controllers keep the nominal model whatever the plant's mass_scale.
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from ..core.derivator import Derivator
@@ -35,7 +37,7 @@ def run_maneuver(reference: Reference, *, model: RobotModel | None = None,
                  plant_kwargs: dict | None = None, t_before: float = 0.5,
                  t_after: float = 1.0, tau=PAPER_TAU, derivator_tau: float = 0.004,
                  control_period: float = 0.012, physics_dt: float = 0.001,
-                 loop_tau: float = 0.066) -> ManeuverLog:
+                 loop_tau: float = 0.066, command_latency: float = 0.0) -> ManeuverLog:
     """Rest for t_before, the manoeuvre, rest for t_after; one log row per control instant.
 
     The arm starts with S displaced by `initial_arm_offset` (m) from the reference's
@@ -44,6 +46,12 @@ def run_maneuver(reference: Reference, *, model: RobotModel | None = None,
     `initial_phi` if given; all at rest. In the log, H and u are the plant's true
     state (ground truth) and extra["h_measured"] what the controller saw; V_H is the
     measured one.
+
+    `command_latency` (s, rounded to whole physics steps) delays each torque command
+    from its measurement instant to its application, as the sensor-to-torque latency
+    of the real graph does; 0 applies it at once (the lockstep graph). extra["torque"]
+    is the command in force at each control instant, extra["torque_command"] the one
+    computed there.
     """
     model = model or load_robot_model()
     n_act = len(model.actuated_names)
@@ -61,8 +69,13 @@ def run_maneuver(reference: Reference, *, model: RobotModel | None = None,
     n_meas = int(round(model.measurement_period / physics_dt))
     n_ctrl = int(round(control_period / model.measurement_period))
     n_total = int(np.ceil((t_before + reference.duration + t_after) / model.measurement_period))
+    n_latency = int(round(command_latency / physics_dt))
+    if n_latency < 0:
+        raise ValueError("command_latency must be >= 0")
+    pending: deque = deque()  # (physics step at which to apply, torques)
+    step = 0
     keys = ("t", "h", "h_ref", "v_h", "v_h_ref", "u", "xi", "zeta", "v_set", "h_measured",
-            "torque", "q_dot", "q_dot_set", "q_dot_true", "q_true")
+            "torque", "torque_command", "q_dot", "q_dot_set", "q_dot_true", "q_true")
     rows = {k: [] for k in keys}
     try:
         for k in range(n_total + 1):
@@ -75,19 +88,31 @@ def run_maneuver(reference: Reference, *, model: RobotModel | None = None,
                 qd_set = loop.joint_setpoint(q, v_set, ref)
                 effort_ref = held_reference_effort(reference, t_rel, control_period)
                 tau_cmd = joints.torque(qd[:n_act], qd_set, effort_ref)
-                plant.set_torques(tau_cmd)
+                if n_latency:
+                    pending.append((step + n_latency, tau_cmd))
+                else:
+                    plant.set_torques(tau_cmd)
                 q_t, qd_t = plant.true_state()
                 u_t = pendulum_direction(model, q_t[:n_act], q_t[n_act:])
                 h_t = forward_s(model, q_t[:n_act]) + model.l_h * u_t
                 for key, val in (("t", t_rel), ("h", h_t), ("h_ref", ref.h), ("v_h", diag.v_h),
                                  ("v_h_ref", ref.h_d1), ("u", u_t), ("xi", diag.xi),
                                  ("zeta", diag.zeta), ("v_set", v_set), ("h_measured", diag.h),
-                                 ("torque", plant.applied_torques), ("q_dot", qd),
+                                 ("torque", plant.applied_torques),
+                                 ("torque_command", tau_cmd), ("q_dot", qd),
                                  ("q_dot_set", qd_set), ("q_dot_true", qd_t), ("q_true", q_t)):
                     rows[key].append(val)
                 if not np.all(np.isfinite(h_t)) or np.linalg.norm(h_t - ref.h) > 1.0:
                     break  # lost: the log ends here and says so
-            plant.advance(n_meas)
+            if n_latency:
+                for _ in range(n_meas):
+                    while pending and pending[0][0] <= step:
+                        plant.set_torques(pending.popleft()[1])
+                    plant.step()
+                    step += 1
+            else:
+                plant.advance(n_meas)
+                step += n_meas
     finally:
         plant.close()
     arr = {k: np.array(v) for k, v in rows.items()}

@@ -20,17 +20,22 @@ class PybulletPlant:
     """The robot in pybullet, stepped explicitly with zero-order-hold torques."""
 
     def __init__(self, model: RobotModel, physics_dt: float = 1e-3, *, initial_arm=None,
-                 initial_phi=(0.0, 0.0), mass_scale: float = 1.0,
-                 inertia_scale: float = 1.0, joint_friction: float = 0.0,
+                 initial_phi=(0.0, 0.0), mass_scale=1.0,
+                 inertia_scale=1.0, joint_friction: float = 0.0,
                  encoder_noise: float = 0.0, seed=None):
         """Start at rest at (initial_arm or q_rest, initial_phi).
 
         mass_scale and inertia_scale multiply the manipulator links' masses and inertias
-        (the controllers keep the nominal model); joint_friction is a viscous torque
+        (the controllers keep the nominal model): one factor for all, or one per link of
+        model.manipulator_links; joint_friction is a viscous torque
         −b·θ̇ (N·m·s/rad) on the actuated joints; encoder_noise is the standard deviation
         (rad) of a Gaussian error added to each angle sample the encoders see.
         """
         self.model = model
+        n_links = len(model.manipulator_links)
+        mass_scale, inertia_scale = (  # ValueError on a wrong count, before connecting
+            np.broadcast_to(np.asarray(x, float), (n_links,)).tolist()
+            for x in (mass_scale, inertia_scale))
         self.physics_dt = float(physics_dt)
         self._friction = float(joint_friction)
         self._noise = float(encoder_noise)
@@ -60,24 +65,33 @@ class PybulletPlant:
         for j, q in zip(self._joints, q0):
             p.resetJointState(self._body, j, float(q), 0.0, physicsClientId=c)
         self._steps = 0
-        self._torque = [0.0] * len(self._actuated)
-        self._q, self._qd = self.true_state()
+        self._n_act = len(self._actuated)
+        self._torque = [0.0] * self._n_act
+        # The state of the last step as lists of floats: the per-step path stays in
+        # Python floats (pybullet gives tuples, the encoder model works on floats).
+        self._q, self._qd = self._state_lists()
         self._q_seen = self._sample(self._q)
         self._encoder = IncrementalEncoder(model.encoder_resolution, model.transition_clock,
                                            q_initial=self._q_seen)
 
-    def _scale_manipulator(self, mass_scale: float, inertia_scale: float) -> None:
-        for name in self.model.manipulator_links:
+    def _scale_manipulator(self, mass_scale, inertia_scale) -> None:
+        for name, m_scale, i_scale in zip(self.model.manipulator_links, mass_scale,
+                                          inertia_scale):
             link = self._links[name]
             info = p.getDynamicsInfo(self._body, link, physicsClientId=self._client)
-            inertia = [float(i) * inertia_scale for i in info[2]]
-            p.changeDynamics(self._body, link, mass=info[0] * mass_scale,
+            inertia = [float(i) * i_scale for i in info[2]]
+            p.changeDynamics(self._body, link, mass=info[0] * m_scale,
                              localInertiaDiagonal=inertia, physicsClientId=self._client)
 
-    def _sample(self, q: np.ndarray) -> np.ndarray:
+    def _sample(self, q: list) -> list:
+        """The angles the encoders see: q plus the Gaussian encoder noise, if any."""
         if self._noise == 0.0:
             return q
-        return q + self._rng.normal(0.0, self._noise, q.shape)
+        return (np.asarray(q) + self._rng.normal(0.0, self._noise, len(q))).tolist()
+
+    def _state_lists(self) -> tuple[list, list]:
+        states = p.getJointStates(self._body, self._joints, physicsClientId=self._client)
+        return [st[0] for st in states], [st[1] for st in states]
 
     @property
     def time(self) -> float:
@@ -106,17 +120,18 @@ class PybulletPlant:
     def step(self) -> None:
         """Advance one physics step and feed the encoders with the motion over it."""
         c = self._client
-        friction = [-self._friction * v for v in self._qd[:len(self._actuated)]]
+        b = self._friction
+        qd = self._qd
+        forces = [t - b * v for t, v in zip(self._torque, qd)]
         p.setJointMotorControlArray(self._body, self._actuated, p.TORQUE_CONTROL,
-                                    forces=[t + f for t, f in zip(self._torque, friction)],
-                                    physicsClientId=c)
+                                    forces=forces, physicsClientId=c)
         p.stepSimulation(physicsClientId=c)
         t0 = self.time
         self._steps += 1
-        q, qd = self.true_state()
-        seen = self._sample(q)
-        self._encoder.update(t0, self._q_seen, self._qd, self.time, seen, qd)
-        self._q, self._qd, self._q_seen = q, qd, seen
+        q_new, qd_new = self._state_lists()
+        seen = self._sample(q_new)
+        self._encoder.update_floats(t0, self._q_seen, qd, self.time, seen, qd_new)
+        self._q, self._qd, self._q_seen = q_new, qd_new, seen
 
     def advance(self, n_steps: int) -> None:
         """Run n_steps physics steps with the current torque command."""
