@@ -8,27 +8,24 @@ the start: the figures depend on them) and "results".
 ROS: every rclpy process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a
 ROS_DOMAIN_ID of its own. `ros_environment()` keeps a ROS_DOMAIN_ID already set (the
 test suite sets one), else claims a free one with the same lock files as the tests
-(tests/support/domain.py), so a benchmark and a test run never share a domain.
+(twokpi.rosdomain), so a benchmark and a test run never share a domain.
 """
 
 from __future__ import annotations
 
 import argparse
-import fcntl
 import json
 import os
 import platform
-import random
 import shlex
 import sys
 import time
 from pathlib import Path
-from typing import IO, Iterable, Sequence
+from typing import Iterable, Sequence
 
 BENCH_DIR = Path(__file__).resolve().parent
 RESULTS_DIR = BENCH_DIR / "results"
-_DOMAIN_CANDIDATES = range(1, 102)  # Fast DDS ports below the ephemeral range on Linux
-_domain_lock: IO | None = None
+_domain_lock = None  # the DomainLock this process holds
 _LOAD_AT_START = os.getloadavg()  # when the benchmark's process started
 
 
@@ -36,26 +33,15 @@ _LOAD_AT_START = os.getloadavg()  # when the benchmark's process started
 def ros_environment() -> int:
     """Loopback discovery and a domain id of this process's own; returns the id."""
     global _domain_lock
+    from twokpi.rosdomain import claim_domain_id
     from twokpi.rosenv import apply_ros_defaults
 
     apply_ros_defaults()
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if os.environ.get("ROS_DOMAIN_ID"):
         return int(os.environ["ROS_DOMAIN_ID"])
-    lock_dir = Path(os.environ.get("TMPDIR", "/tmp"))
-    ids = list(_DOMAIN_CANDIDATES)
-    random.SystemRandom().shuffle(ids)
-    for domain_id in ids:
-        handle = open(lock_dir / f"twokpi-ros-domain-{domain_id}.lock", "w")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        _domain_lock = handle  # held for the life of the process
-        os.environ["ROS_DOMAIN_ID"] = str(domain_id)
-        return domain_id
-    raise RuntimeError("every ROS domain id 1..101 is held by another run")
+    _domain_lock = claim_domain_id()  # held for the life of the process
+    os.environ["ROS_DOMAIN_ID"] = str(_domain_lock.domain_id)
+    return _domain_lock.domain_id
 
 
 # -- command line --------------------------------------------------------------------

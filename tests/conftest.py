@@ -14,7 +14,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 sys.path.insert(0, str(Path(__file__).parent / "support"))
 
-from domain import claim_domain_id  # noqa: E402
+from twokpi.rosdomain import claim_domain_id  # noqa: E402
 
 _DOMAIN_LOCK = claim_domain_id()
 os.environ["ROS_DOMAIN_ID"] = str(_DOMAIN_LOCK.domain_id)

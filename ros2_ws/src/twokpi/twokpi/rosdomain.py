@@ -1,4 +1,4 @@
-"""A ROS_DOMAIN_ID no other test run on this machine holds at the same time.
+"""A ROS_DOMAIN_ID no other test or benchmark run on this machine holds at the same time.
 
 Each candidate id is guarded by an advisory lock file; the lock is held for the life of
 the process, so parallel runs never share a domain (and never see each other's nodes).
