@@ -63,6 +63,8 @@ def inprocess_rate(maneuver: str, hold_time: float, settle: float) -> dict:
         deadline = time.monotonic() + 300.0
         while not client.client.service_is_ready() and time.monotonic() < deadline:
             spin(timeout_sec=0.1)
+        if not client.wait_listening(spin, 60.0):
+            raise RuntimeError("the graph published nothing")
         client.request(maneuver, 0.0, hold_time, 0.0)
         while client.response is None and time.monotonic() < deadline:
             spin(timeout_sec=0.1)

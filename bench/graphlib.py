@@ -28,8 +28,6 @@ from benchlib import cpu_share, cpu_snapshot, machine_cpu, machine_load, ros_env
 REQUEST_ATTEMPTS = 5
 HEALTHY_WAIT = 10.0
 GRAPH_NODES = ("sim", "derivator", "pendulum_controller", "joint_controller", "planner")
-#: Topics the probe must have matched before it asks for the manoeuvre.
-PROBED = ("/pendulum_state", "/joint_efforts", "/ground_truth/joint_states")
 
 
 @dataclass
@@ -90,20 +88,15 @@ def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
     from twokpi.nodes.convert import stamp_to_ns
     from twokpi_bringup.graph import Graph
 
-    own_diagnostics = not hasattr(SwingClient, "_on_diagnostics")
-
     class TimedSwingClient(SwingClient):
         """The SwingClient, also noting when each effort command arrives (wall), and
-        every /diagnostics (through its own subscription if it has one)."""
+        every /diagnostics."""
 
         def __init__(self, *a, **kw):
             self.effort_log: list[tuple[float, int]] = []
             self.efforts: list = [] if keep_states else _Discard()
             self.states: list = []
             super().__init__(*a, **kw)
-            if own_diagnostics:
-                self.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics,
-                                         STREAM)
 
         def _on_effort(self, msg, *rest):
             self.effort_log.append((time.monotonic(), stamp_to_ns(msg.header.stamp)))
@@ -117,8 +110,7 @@ def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
 
         def _on_diagnostics(self, msg, *rest):
             on_diagnostics(msg)
-            if not own_diagnostics:
-                super()._on_diagnostics(msg, *rest)
+            super()._on_diagnostics(msg, *rest)
 
     diagnostics: dict[str, dict] = {}
     sim_history: list = []
@@ -158,14 +150,12 @@ def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
                                        truth.append, STREAM)
         if not client.client.wait_for_service(timeout_sec=30.0):
             raise RuntimeError("no /plan service")
-        # Every subscription of the probe matched before the request, so that it sees
-        # the manoeuvre from its first sample (DDS matching trails the graph view).
+        # The probe hears every stream before the request, so that it sees the
+        # manoeuvre from its first sample (DDS matching trails the graph view).
+        if not client.wait_listening(executor.spin_once, 20.0):
+            raise RuntimeError("no /pendulum_state or /joint_efforts from the graph")
         until = time.monotonic() + 20.0
-        while time.monotonic() < until and not all(
-                sub.get_publisher_count() > 0 for sub in client.subscriptions
-                if sub.topic_name in PROBED):
-            executor.spin_once(timeout_sec=0.05)
-        for _ in range(5):
+        while ground_truth and not truth and time.monotonic() < until:
             executor.spin_once(timeout_sec=0.05)
         healthy_wait = time.monotonic()
         for attempt in range(REQUEST_ATTEMPTS):

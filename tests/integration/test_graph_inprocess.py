@@ -21,6 +21,7 @@ def test_swing_up_in_one_process_reaches_and_holds_upright(ros_context):
         deadline = time.monotonic() + 300.0
         while not client.client.service_is_ready():
             spin(timeout_sec=0.1)
+        assert client.wait_listening(spin, 60.0)
         client.request("swing_up", start_delay=0.3)
         while not client.done and time.monotonic() < deadline:
             spin(timeout_sec=0.1)

@@ -56,7 +56,9 @@ def test_records_every_published_message(executor, tmp_path):
                                topics=["/joint_states", "robot_description", "/later"],
                                discovery_period=0.05))
     assert ex.spin_until(lambda: joints.get_subscription_count() == 1
-                         and recorder.counts.get("/robot_description") == 1)
+                         and recorder.counts.get("/robot_description") == 1), (
+        joints.get_subscription_count(), talker.get_subscriptions_info_by_topic("/joint_states"),
+        recorder.counts)
 
     _publish_in_batches(ex, recorder, joints, "/joint_states", 300)
     later = talker.create_publisher(JointState, "/later", 10)  # found by re-discovery

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -158,3 +159,36 @@ def test_outcome_fails_when_the_run_stops_before_the_manoeuvre_ends():
     t = np.arange(0, 2.5, 0.012)
     angle = np.where(t > 1.0, 0.0, math.pi)
     assert not _run(angle, t)["success"]
+
+
+@pytest.mark.parametrize("lost", [slice(0, 30), slice(100, 110)], ids=["start", "middle"])
+def test_outcome_fails_when_samples_are_missing(lost):
+    t = np.arange(0, 4.0, 0.012)
+    angle = np.where((t > 1.0) & (t < 2.0), math.radians(1.0), math.pi - math.radians(0.5))
+    keep = np.ones(len(t), bool)
+    keep[lost] = False
+    s = _run(angle[keep], t[keep])
+    assert not s["success"]
+    assert s["largest_gap"] > 0.1
+    assert "incomplete" in s["message"]
+
+
+def test_node_scripts_spin_with_the_executor_asked_for(ros_env):
+    """TWOKPI_EXECUTOR picks the executor; a bad value is a one-line error, exit code 2."""
+    import subprocess
+    import sys
+
+    code = ("import os, rclpy; from twokpi.nodes.runner import make_executor;"
+            "c = rclpy.context.Context(); rclpy.init(context=c);"
+            "print(type(make_executor(c)).__name__)")
+    for choice, name in (("events", "EventsExecutor"), ("single", "SingleThreadedExecutor")):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             env={**ros_env, "TWOKPI_EXECUTOR": choice}, timeout=60)
+        assert out.stdout.strip() == name, out.stderr
+    script = Path(sys.executable).parent / "twokpi-derivator"
+    bad = subprocess.run([str(script)], text=True,
+                         capture_output=True, env={**ros_env, "TWOKPI_EXECUTOR": "fast"},
+                         timeout=60)
+    assert bad.returncode == 2, bad.stderr
+    assert "TWOKPI_EXECUTOR='fast': expected one of events, single" in bad.stderr
+    assert "Traceback" not in bad.stderr

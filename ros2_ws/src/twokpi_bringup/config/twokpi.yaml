@@ -31,17 +31,24 @@ pendulum_controller:
     tau2: 0.225                  # s, |sigma2| / g
     tau3: 0.675                  # s, |sigma3| / g (position correction, eq. 7)
     stale_after: 0.05            # s without /joint_states before the input is stale
+    abort_angle: 0.35            # rad (20°) between u and u^r: beyond recovery, abort
 
 joint_controller:
   ros__parameters:
     control_period: 0.012        # s
     loop_time_constant: 0.066    # s, high-gain velocity loop (paper §6.1)
     stale_after: 0.05            # s without a set-point or joint states: fault, stop the arm
+    answer_timeout: 0.5          # wall s before an instant is answered without its inputs
+    stop_deceleration: 40.0      # rad/s², each joint's deceleration in a safe stop
 
 planner:
   ros__parameters:
     sample_period: 0.002         # s, sampling of the published reference
     default_start_delay: 0.5     # s between the answer and the start of the manoeuvre
+    min_start_delay: 0.1         # s, time for the reference to reach the controllers
+    max_start_delay: 60.0        # s
+    max_radius: 1.0              # m, beyond the arm's reach anyway
+    max_hold_time: 30.0          # s (a 30 s plan is a 7 MB message)
 
 recorder:
   ros__parameters:

@@ -35,13 +35,15 @@ RECORDER = ("twokpi-record", "recorder")
 
 #: (topic, publishers, subscriptions) that must be matched before the graph is ready.
 LINKS = (
-    ("/encoders", 1, 1),
+    ("/encoders", 1, 2),
     ("/joint_states", 1, 2),
     ("/joint_velocity_setpoint", 1, 1),
     ("/joint_efforts", 1, 1),
     ("/reference", 1, 2),
     ("/pendulum_state", 1, 0),
-    ("/clock", 1, 3),
+    ("/pendulum_controller/mode", 1, 2),
+    ("/emergency_stop/active", 1, 2),
+    ("/clock", 1, 4),
 )
 
 
@@ -93,19 +95,33 @@ class Graph:
         return NODES + ((RECORDER,) if self.record else ())
 
     def start(self) -> None:
-        env = dict(os.environ if self.env is None else self.env)
-        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         if self.log_dir:
             self.log_dir.mkdir(parents=True, exist_ok=True)
         # The recorder starts first so that it sees every message from the first one.
         for executable, node in sorted(self.nodes(), key=lambda n: n[1] != "recorder"):
-            out = open(self.log_dir / f"{node}.log", "w") if self.log_dir else None
-            self.procs[node] = subprocess.Popen(
-                self.command(executable, node), env=env, stdout=out, stderr=subprocess.STDOUT,
-                # Own session: Ctrl-C in a terminal reaches us and we forward it in order.
-                start_new_session=True, preexec_fn=_die_with_parent)
-            if out:
-                out.close()
+            self._spawn(executable, node, log_mode="w")
+
+    def restart(self, node: str) -> None:
+        """Start `node` again after it exited (or was killed); the others keep running.
+
+        Its log file, if any, is appended to. The caller waits for it as for any node
+        (its inputs matched, e.g. its first message seen).
+        """
+        if node in self.procs and self.procs[node].poll() is None:
+            raise RuntimeError(f"node {node} is still running")
+        executable = {name: exe for exe, name in self.nodes()}[node]
+        self._spawn(executable, node, log_mode="a")
+
+    def _spawn(self, executable: str, node: str, log_mode: str) -> None:
+        env = dict(os.environ if self.env is None else self.env)
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        out = open(self.log_dir / f"{node}.log", log_mode) if self.log_dir else None
+        self.procs[node] = subprocess.Popen(
+            self.command(executable, node), env=env, stdout=out, stderr=subprocess.STDOUT,
+            # Own session: Ctrl-C in a terminal reaches us and we forward it in order.
+            start_new_session=True, preexec_fn=_die_with_parent)
+        if out:
+            out.close()
 
     def dead(self) -> dict[str, int]:
         return {name: p.returncode for name, p in self.procs.items() if p.poll() is not None}

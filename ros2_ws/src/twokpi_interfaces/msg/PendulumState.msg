@@ -2,7 +2,8 @@
 # header.stamp is the measurement time the decision was computed from.
 std_msgs/Header header
 
-# idle_down | idle_up | tracking | aborted | stale_input
+# idle_down | idle_up | tracking | aborted | damping | settling | stale_input
+# (after an abort: damping the swing, then settling, then back to idle_down)
 string mode
 # Name of the manoeuvre being tracked, empty when none.
 string maneuver

@@ -2,7 +2,9 @@
 
 Success (the project's criteria, after paper Fig. 3): while the pendulum should be
 upright and at rest, it stays within `tolerance` (2°) of the upward vertical; and a
-manoeuvre that ends hanging ends within `tolerance` of the downward vertical.
+manoeuvre that ends hanging ends within `tolerance` of the downward vertical. A run
+whose samples leave a gap longer than MAX_GAP (from the start on) is judged from
+incomplete data and fails, whatever the samples it has say.
 """
 
 from __future__ import annotations
@@ -15,6 +17,9 @@ import numpy as np
 TOLERANCE = math.radians(2.0)
 #: Time over which "at the end" is judged (s).
 FINAL_WINDOW = 0.5
+#: Longest stretch of manoeuvre time without a sample that still counts as complete
+#: data (s): four control periods.
+MAX_GAP = 0.05
 
 
 def phases(maneuver: str, swing_time: float, hold_time: float) -> list[tuple[str, float, float]]:
@@ -67,6 +72,13 @@ class Outcome:
         err = np.asarray(self.position_error)
         out: dict = {"maneuver": self.maneuver, "max_position_error": {}, "samples": len(t)}
         ok = len(t) > 0 and t.max() >= self.duration
+        if len(t):
+            gap = float(np.diff(np.sort(np.append(t, 0.0))).max())
+            out["largest_gap"] = gap
+            if gap > MAX_GAP:
+                ok = False
+                out["message"] = (f"judged from incomplete data: {gap:.3f} s without a "
+                                  "pendulum state")
         for name, start, end in phases(self.maneuver, self.swing_time, self.hold_time):
             sel = (t >= start) & (t <= end)
             if not sel.any():

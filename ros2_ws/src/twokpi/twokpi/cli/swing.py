@@ -1,4 +1,5 @@
-"""twokpi-swing: trigger a manoeuvre on the running graph and report how it went."""
+"""twokpi-swing: trigger a manoeuvre on the running graph and report how it went; or
+call its emergency stop, and reset it (the ros2 CLI is not on PyPI)."""
 
 from __future__ import annotations
 
@@ -9,11 +10,15 @@ import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from std_srvs.srv import Trigger
 
 from twokpi.nodes.swing_client import SwingClient
 
 MANEUVERS = ("swing_up", "swing_down", "up_hold_down", "hold_down", "hold_up")
+#: Commands that call a std_srvs/Trigger service of the joint controller instead.
+TRIGGERS = {"stop": "/emergency_stop", "reset": "/reset"}
 
 
 def parse_args(argv):
@@ -23,8 +28,10 @@ def parse_args(argv):
                     "/pendulum_state and print the outcome: final pendulum angle, max "
                     "|H − H^r| per phase, max joint torques. Exit code 0 if the pendulum "
                     "was held upright (and brought back down, if asked), 1 if not, 2 if "
-                    "the request was refused or the graph is not running.")
-    parser.add_argument("maneuver", choices=MANEUVERS)
+                    "the request was refused or the graph is not running. 'stop' calls "
+                    "/emergency_stop (the arm decelerates to rest, plans are refused) and "
+                    "'reset' calls /reset: exit code 0 if done, 1 if refused.")
+    parser.add_argument("maneuver", choices=MANEUVERS + tuple(TRIGGERS))
     parser.add_argument("--radius", type=float, default=0.0,
                         help="radius of the circle of H (m); default l_H")
     parser.add_argument("--hold-time", type=float, default=3.0,
@@ -34,7 +41,7 @@ def parse_args(argv):
     parser.add_argument("--settle", type=float, default=1.0,
                         help="sim seconds watched after the end (default 1)")
     parser.add_argument("--wait", type=float, default=30.0,
-                        help="wall seconds to wait for the /plan service (default 30)")
+                        help="wall seconds to wait for the /plan service and the graph's data (default 30)")
     parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
     return parser.parse_args(argv)
 
@@ -49,6 +56,10 @@ def run_swing(args, context, print_line=print) -> dict:
         if not client.client.wait_for_service(timeout_sec=args.wait):
             return {"success": False, "refused": True,
                     "message": "no /plan service: is the graph running? (twokpi-graph)"}
+        if not client.wait_listening(executor.spin_once, args.wait):
+            return {"success": False, "refused": True,
+                    "message": "no /pendulum_state or /joint_efforts publisher within "
+                               f"{args.wait:g} s: is the whole graph running?"}
         client.request(args.maneuver, args.radius, args.hold_time, args.start_delay)
         while not client.done:
             executor.spin_once(timeout_sec=0.1)
@@ -56,6 +67,24 @@ def run_swing(args, context, print_line=print) -> dict:
     finally:
         executor.remove_node(client)
         client.destroy_node()
+
+
+def call_trigger(service: str, context, wait: float) -> dict:
+    """Call a std_srvs/Trigger service of the graph; its answer as a summary dict."""
+    node = Node("swing_trigger", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        client = node.create_client(Trigger, service)
+        if not client.wait_for_service(timeout_sec=wait):
+            return {"success": False, "refused": True,
+                    "message": f"no {service} service: is the graph running? (twokpi-graph)"}
+        future = client.call_async(Trigger.Request())
+        executor.spin_until_future_complete(future)
+        return {"success": future.result().success, "message": future.result().message}
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
 
 
 def format_summary(out: dict) -> str:
@@ -81,6 +110,10 @@ def main(argv=None) -> int:
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.ALL)
     started = time.monotonic()
     try:
+        if args.maneuver in TRIGGERS:
+            out = call_trigger(TRIGGERS[args.maneuver], context, args.wait)
+            print(json.dumps(out, indent=2) if args.json else out["message"])
+            return 2 if out.get("refused") else 0 if out["success"] else 1
         out = run_swing(args, context)
     except (KeyboardInterrupt, ExternalShutdownException):
         print("interrupted", file=sys.stderr)

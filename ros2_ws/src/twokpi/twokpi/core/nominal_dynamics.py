@@ -2,10 +2,10 @@
 
 The low-level controller (paper §5) needs the manipulator model in two places only: the
 inertia each joint sees, which sets the gain of the 66 ms velocity loop, and the
-gravity torque that holds a pose when there is no plan. Both come from pybullet on the
-nominal URDF in a private DIRECT client (the plant may have scaled masses; this never
-does). pybullet wants python lists, one entry per movable joint in URDF order,
-including the two passive Cardan joints.
+torques that stop and hold the arm when there is no plan to follow (core/safety.py).
+Both come from pybullet on the nominal URDF in a private DIRECT client (the plant may
+have scaled masses; this never does). pybullet wants python lists, one entry per
+movable joint in URDF order, including the two passive Cardan joints.
 """
 
 from __future__ import annotations
@@ -46,8 +46,13 @@ class NominalDynamics:
 
     def gravity_torque(self, q5) -> np.ndarray:
         """Torques holding the robot still at q5 (n,): inverse dynamics at rest."""
-        q, zero = self._lists(q5, np.zeros(len(q5)))
-        tau = pybullet.calculateInverseDynamics(self._body, q, zero, zero,
+        return self.bias_torque(q5, np.zeros(len(q5)))
+
+    def bias_torque(self, q5, qd5) -> np.ndarray:
+        """Coriolis, centrifugal and gravity torques h(q, q̇) (n,): inverse dynamics at
+        zero acceleration, so that τ = M(q) q̈ + h(q, q̇)."""
+        q, qd, zero = self._lists(q5, qd5, np.zeros(len(q5)))
+        tau = pybullet.calculateInverseDynamics(self._body, q, qd, zero,
                                                 physicsClientId=self._cid)
         out = np.empty(len(tau))
         out[self._order] = tau

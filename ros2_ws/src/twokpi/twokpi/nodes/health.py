@@ -6,6 +6,12 @@ when the level or message changes and once a second (wall clock) otherwise, so
 rqt_runtime_monitor, Foxglove or the graph script can follow it. `inputs_connected`
 turns true once every input subscription is matched with a publisher: the graph
 script waits for that on every node before it starts the physics.
+
+The node sets its own state (`set`: ERROR for a fault, WARN for a degraded mode);
+on top of it, bad input messages rejected by the node's InputGuards within the last
+REJECTION_WINDOW raise the level to at least WARN and are counted per topic and
+reason in the key-values ("rejected <topic> <code>"), beside the messages taken
+("accepted <topic>").
 """
 
 from __future__ import annotations
@@ -17,24 +23,34 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from twokpi.nodes.qos import STREAM
+from twokpi.nodes.validation import InputGuard, rejection_counts
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
+#: Wall seconds over which rejected input messages keep the node at WARN.
+REJECTION_WINDOW = 0.5
 
 
 class Health:
     """The diagnostics of one node; `set(level, message)` on every change of state."""
 
-    def __init__(self, node: Node, inputs=(), values: Callable[[], dict] | None = None):
+    def __init__(self, node: Node, inputs=(), values: Callable[[], dict] | None = None,
+                 guards: tuple[InputGuard, ...] = ()):
         self.node = node
         self.inputs = list(inputs)
         self.values = values or dict
-        self.level, self.message = OK, "running"
+        self.guards = tuple(guards)
+        self.own = (OK, "running")
+        self.level, self.message = self.own
+        self._recent_rejections = 0
+        self._counted = 0
         self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", STREAM)
         self._connected = not self.inputs
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         node.create_timer(1.0, self.publish, clock=wall)
         node.create_timer(0.05, self._check_inputs, clock=wall)
+        if self.guards:
+            node.create_timer(REJECTION_WINDOW, self._check_rejections, clock=wall)
 
     @property
     def inputs_connected(self) -> bool:
@@ -46,20 +62,42 @@ class Health:
             self._connected = connected
             self.publish()
 
+    def _check_rejections(self) -> None:
+        total = sum(g.rejected_total for g in self.guards)
+        self._recent_rejections, self._counted = total - self._counted, total
+        self._refresh()
+
     def set(self, level: int, message: str) -> None:
-        """Report a new state; logged and published at once if it differs from the last."""
-        if (level, message) == (self.level, self.message):
+        """Report the node's own state; logged once when it changes."""
+        if (level, message) == self.own:
             return
-        self.level, self.message = level, message
-        log = {OK: self.node.get_logger().info, WARN: self.node.get_logger().warning,
-               ERROR: self.node.get_logger().error}[level]
-        log(f"health {LEVEL_NAMES[level]}: {message}")
-        self.publish()
+        self.own = (level, message)
+        # rclpy ties a severity to each line that logs: one line per level.
+        logger, text = self.node.get_logger(), f"health {LEVEL_NAMES[level]}: {message}"
+        if level == ERROR:
+            logger.error(text)
+        elif level == WARN:
+            logger.warning(text)
+        else:
+            logger.info(text)
+        self._refresh()
+
+    def _refresh(self) -> None:
+        level, message = self.own
+        if self._recent_rejections:
+            level = max(level, WARN)
+            message += (f"; {self._recent_rejections} bad input messages rejected in "
+                        f"{REJECTION_WINDOW:g} s")
+        if (level, message) != (self.level, self.message):
+            self.level, self.message = level, message
+            self.publish()
 
     def publish(self) -> None:
         status = DiagnosticStatus(level=self.level, name=self.node.get_name(),
                                   message=self.message, hardware_id="twokpi")
-        values = {"inputs_connected": self._connected, **self.values()}
+        values = {"inputs_connected": self._connected, **self.values(),
+                  **{f"accepted {g.topic}": g.accepted for g in self.guards},
+                  **{f"rejected {k}": n for k, n in rejection_counts(*self.guards).items()}}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.node.get_clock().now().to_msg()

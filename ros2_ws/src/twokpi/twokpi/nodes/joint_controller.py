@@ -1,35 +1,74 @@
-"""The joint velocity controller node (low level, paper §5).
+"""The joint velocity controller node (low level, paper §5), and the arm's safety.
 
-For each control instant it pairs the velocity set-point with the joint state of the
-same measurement stamp (whichever arrives second triggers the computation, so the
-result does not depend on delivery order) and publishes τ = τ^r + K(q̇_set − q̇) on
-`/joint_efforts` with that stamp. When no set-point is coming (no pendulum
-controller, or it went silent for `stale_after`), it holds the arm still at the pose
-where it found it, on its own, from the joint states.
+Following: for each control instant it pairs the velocity set-point with the joint
+state of the same measurement stamp (whichever arrives second triggers the
+computation, so the result does not depend on delivery order) and publishes
+τ = τ^r + K(q̇_set − q̇) on `/joint_efforts` with that stamp.
+
+Stopping (core/safety.SafeStop): whenever following is not safe, the arm is brought to
+rest within its limits, each joint decelerated at `stop_deceleration` (harder near a
+position limit) and then held where it stopped, with the nominal model's torques for
+that motion whatever the pendulum does (core/safety.held_arm_torque) plus the same
+velocity loop. The reasons, all judged on measurement stamps (sim time):
+- no velocity set-point yet (start-up: the arm is held where it is): WARN;
+- set-points stale, the newest more than `stale_after` older than the measurement: ERROR;
+- joint states stale, the same on /joint_states (the derivator died): ERROR; the arm is
+  then measured from /encoders directly (core/safety.CountFallback);
+- emergency stop: ERROR, until /reset.
+It follows again as soon as its inputs are fresh (and, after an emergency stop, once
+/reset was called). The state and the reason are on /diagnostics and in the log.
+
+Every control instant is answered, and a lockstep simulator never waits long. The
+joint state and the set-point of an instant are waited for from an input that is
+publishing (heard within `answer_timeout` wall seconds), whatever the answer then is,
+so that every live node keeps pace with the simulator (one that fell behind, a
+derivator restarted, catches up); a silent input is not: the arm is then measured from
+the encoders at once (joint states stale, derivator gone) or stopped on the joint state
+alone (set-points stale, pendulum controller gone). An instant whose inputs are still
+missing `answer_timeout` wall seconds after its measurement is answered with what
+there is (the last set-point held, the encoders' measurement).
+
+Services /emergency_stop and /reset (std_srvs/Trigger): served here because this is
+the last node before the motors, so a stop depends on no other node. The state is
+published latched on /emergency_stop/active (std_msgs/Bool): the planner refuses new
+plans meanwhile, the pendulum controller aborts its manoeuvre.
+
+Inputs are checked (nodes/validation.py), each periodic one taken from its sender only
+(a second publisher's messages are rejected as "foreign"). A set-point off the control
+grid is rejected too ("grid"); one for an instant already answered is not needed.
+The plan's reference torques come from /reference; a manoeuvre the pendulum
+controller aborted (latched /pendulum_controller/mode) is abandoned here too.
 """
 
 from __future__ import annotations
 
+import time
 from collections import OrderedDict
 
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, String
+from std_srvs.srv import Trigger
 
 from twokpi.core.joint_control import (JointVelocityController, held_reference_effort,
-                                       hold_setpoint, velocity_gains)
+                                       velocity_gains)
 from twokpi.core.model import load_robot_model
 from twokpi.core.nominal_dynamics import NominalDynamics, nominal_inertia_diagonal
-from twokpi.nodes.convert import joint_state, seconds_to_ns, stamp_to_ns
-from twokpi.nodes.health import Health
+from twokpi.core.safety import (ABORTED, DAMPING, CountFallback, SafeStop, Watchdog,
+                                held_arm_torque)
+from twokpi.nodes.convert import NS, joint_state, seconds_to_ns, stamp_to_ns
+from twokpi.nodes.health import ERROR, OK, WARN, Health
 from twokpi.nodes.params import require
+from twokpi.nodes.qos import EVENTS, LATCHED, STREAM
 from twokpi.nodes.reference_track import ReferenceTrack
 from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
-from twokpi.nodes.validation import InputGuard
-from twokpi.nodes.qos import LATCHED, STREAM
-from twokpi_interfaces.msg import ReferenceTrajectory
+from twokpi.nodes.validation import (InputGuard, check_encoders, check_joint_array,
+                                     check_joint_state, check_reference)
+from twokpi_interfaces.msg import EncoderState, ReferenceTrajectory
 
-#: Joint states kept while waiting for the set-point of the same instant.
+#: Joint states and set-points kept while waiting for their partner of the same instant.
 BUFFER = 8
 
 
@@ -39,11 +78,15 @@ class JointControllerNode(Node):
                          parameter_overrides=parameter_overrides)
         period = require(self, "control_period", float, "s")
         loop_tau = require(self, "loop_time_constant", float, "s (paper: 66 ms)")
-        stale = require(self, "stale_after", float, "s")
-        if min(period, loop_tau, stale) <= 0.0:
-            raise ConfigError("control_period, loop_time_constant and stale_after must be > 0")
+        stale = require(self, "stale_after", float, "s of measurement stamps")
+        self.answer_timeout = require(self, "answer_timeout", float,
+                                      "wall s before an instant is answered without input")
+        deceleration = require(self, "stop_deceleration", float, "rad/s² of a safe stop")
+        if min(period, loop_tau, stale, self.answer_timeout, deceleration) <= 0.0:
+            raise ConfigError("control_period, loop_time_constant, stale_after, "
+                              "answer_timeout and stop_deceleration must be > 0")
         self.control_ns = seconds_to_ns(period)
-        self.stale_ns = seconds_to_ns(stale)
+        stale_ns = seconds_to_ns(stale)
         self.model = load_robot_model()
         self.names = list(self.model.joint_names)
         self.actuated = list(self.model.actuated_names)
@@ -52,104 +95,217 @@ class JointControllerNode(Node):
         self.law = JointVelocityController(gains, self.model.effort_limit[: self.n_arm])
         self.dynamics = NominalDynamics(self.model)
         self.track = ReferenceTrack(self.model)
+        self.stop = SafeStop(deceleration, self.model.position_lower,
+                             self.model.position_upper)
+        self.fallback = CountFallback(self.model.encoder_resolution, self.control_ns)
+        self.joint_states_watch = Watchdog(stale_ns)
+        self.setpoints_watch = Watchdog(stale_ns)
         self.states: OrderedDict[int, tuple[np.ndarray, np.ndarray]] = OrderedDict()
         self.setpoints: OrderedDict[int, np.ndarray] = OrderedDict()
-        self.last_setpoint_ns: int | None = None
+        self.last_setpoint: np.ndarray | None = None  # the newest, held if one is missing
         self.last_command_ns = -1
-        self.q_hold: np.ndarray | None = None
-        self.holding = True
-        self.guard_q = InputGuard(self, "/joint_states", self.names, field="position")
-        self.guard_qd = InputGuard(self, "/joint_states", self.names, field="velocity")
-        self.guard_set = InputGuard(self, "/joint_velocity_setpoint", self.actuated,
-                                    field="velocity")
+        self.pending: tuple[int, float] | None = None  # (instant, wall time it was measured)
+        self.last_state_wall = -float("inf")  # wall times of the newest joint state and
+        self.last_setpoint_wall = -float("inf")  # set-point taken
+        self.emergency_stop = False
+        self.late_answers = 0
+        self.commands = 0
+        self.stop_reason = ""
+
+        self.guard_states = InputGuard(
+            self, "/joint_states", lambda m, now: check_joint_state(m, self.names, now))
+        self.guard_setpoints = InputGuard(self, "/joint_velocity_setpoint",
+                                          self._check_setpoint)
+        self.guard_encoders = InputGuard(
+            self, "/encoders",
+            lambda m, now: check_encoders(m, self.names, self.model.encoder_resolution, now))
+        self.guard_reference = InputGuard(
+            self, "/reference", lambda m, now: check_reference(m, self.model, now))
         self.pub = self.create_publisher(JointState, "/joint_efforts", STREAM)
+        self.pub_stop = self.create_publisher(Bool, "/emergency_stop/active", LATCHED)
+        self.pub_stop.publish(Bool(data=False))
         inputs = [
             self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM),
             self.create_subscription(JointState, "/joint_velocity_setpoint", self._on_setpoint,
-                                     STREAM)]
-        self.health = Health(self, inputs, lambda: {
-            "holding": self.holding,
-            "rejected": sum(g.rejected_total for g in (self.guard_q, self.guard_qd,
-                                                        self.guard_set))})
+                                     STREAM),
+            self.create_subscription(EncoderState, "/encoders", self._on_encoders, STREAM)]
         self.create_subscription(ReferenceTrajectory, "/reference", self._on_reference,
                                  LATCHED)
-
-    def _on_reference(self, msg: ReferenceTrajectory) -> None:
-        try:
-            self.track.add(msg)
-        except ValueError as err:
-            self.get_logger().error(f"rejected /reference: {err}")
+        self.create_subscription(String, "/pendulum_controller/mode", self._on_mode, EVENTS)
+        self.create_service(Trigger, "/emergency_stop", self._on_emergency_stop)
+        self.create_service(Trigger, "/reset", self._on_reset)
+        guards = (self.guard_states, self.guard_setpoints, self.guard_encoders,
+                  self.guard_reference)
+        self.health = Health(self, inputs, lambda: {
+            "following": not self.stop.engaged, "stop_reason": self.stop_reason,
+            "emergency_stop": self.emergency_stop, "late_answers": self.late_answers,
+            "commands": self.commands,
+            "rejected": sum(g.rejected_total for g in guards)}, guards)
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(self.answer_timeout / 4.0, self._check_deadline, clock=wall)
 
     def _now(self) -> int:
         return self.get_clock().now().nanoseconds
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    # -- inputs -------------------------------------------------------------------
+    def _on_reference(self, msg: ReferenceTrajectory) -> None:
+        checked = self.guard_reference.check(msg, self._now())
+        if checked is not None:
+            self.track.add(*checked)
+
+    def _on_mode(self, msg: String) -> None:
+        if msg.data in (ABORTED, DAMPING):
+            self.track.abandon()
+
+    def _on_encoders(self, msg: EncoderState) -> None:
+        arrays = self.guard_encoders.check(msg, self._now())
+        if arrays is None:
+            return
         stamp_ns = stamp_to_ns(msg.header.stamp)
-        if stamp_ns % self.control_ns:
+        self.fallback.update(stamp_ns, arrays.counts)
+        if stamp_ns % self.control_ns or stamp_ns <= self.last_command_ns:
             return
-        q = self.guard_q.check(msg, self._now())
-        qd = self.guard_qd.check(msg, self._now()) if q is not None else None
-        if q is None or qd is None:
+        if (not self._alive(self.last_state_wall) and self.joint_states_watch.seen
+                and self.joint_states_watch.stale(stamp_ns)):
+            self._command(stamp_ns, *self.fallback.state())
+        else:
+            self.pending = (stamp_ns, time.monotonic())
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        state = self.guard_states.check(msg, self._now())
+        if state is None:
             return
-        self.states[stamp_ns] = (q, qd)
-        while len(self.states) > BUFFER:
-            self.states.popitem(last=False)
-        if self._setpoints_stale(stamp_ns):
-            self._hold(stamp_ns, q, qd)
-        elif stamp_ns in self.setpoints:
-            self._follow(stamp_ns)
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        self.joint_states_watch.feed(stamp_ns)
+        self.last_state_wall = time.monotonic()
+        if stamp_ns % self.control_ns or stamp_ns <= self.last_command_ns:
+            return
+        self.states[stamp_ns] = state
+        _trim(self.states)
+        if stamp_ns in self.setpoints or not self._alive(self.last_setpoint_wall):
+            self._command(stamp_ns, *state)
+
+    def _check_setpoint(self, msg: JointState, now_ns: int):
+        qd_set, code, why = check_joint_array(msg, self.actuated, "velocity", now_ns)
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        if qd_set is not None and stamp_ns % self.control_ns:
+            return None, "grid", f"stamp {stamp_ns / NS:.6f} s is not a control instant"
+        return qd_set, code, why
 
     def _on_setpoint(self, msg: JointState) -> None:
-        qd_set = self.guard_set.check(msg, self._now())
+        qd_set = self.guard_setpoints.check(msg, self._now())
         if qd_set is None:
             return
         stamp_ns = stamp_to_ns(msg.header.stamp)
-        self.last_setpoint_ns = max(stamp_ns, self.last_setpoint_ns or stamp_ns)
+        self.setpoints_watch.feed(stamp_ns)
+        self.last_setpoint_wall = time.monotonic()
         if stamp_ns <= self.last_command_ns:
-            return  # this instant was already commanded (held while the set-points were stale)
+            return  # that instant was answered without it (stopping, or late_answers)
         self.setpoints[stamp_ns] = qd_set
-        while len(self.setpoints) > BUFFER:
-            self.setpoints.popitem(last=False)
+        self.last_setpoint = qd_set
+        _trim(self.setpoints)
         if stamp_ns in self.states:
-            self._follow(stamp_ns)
+            self._command(stamp_ns, *self.states[stamp_ns])
 
-    def _setpoints_stale(self, stamp_ns: int) -> bool:
-        return self.last_setpoint_ns is None or stamp_ns - self.last_setpoint_ns > self.stale_ns
+    def _alive(self, heard_wall: float) -> bool:
+        """An input last heard at wall time `heard_wall` is publishing: wait for it."""
+        return time.monotonic() - heard_wall <= self.answer_timeout
 
-    def _follow(self, stamp_ns: int) -> None:
-        q, qd = self.states.pop(stamp_ns)
-        qd_set = self.setpoints.pop(stamp_ns)
-        if self.holding:
-            self.get_logger().info("velocity set-points arriving: following them")
-        self.holding = False
-        ref, t_rel = self.track.reference_at(stamp_ns)
-        effort_ref = held_reference_effort(ref, t_rel, self.control_ns / 1e9)
-        self._publish(stamp_ns, self.law.torque(qd[: self.n_arm], qd_set, effort_ref))
+    def _check_deadline(self) -> None:
+        """Answer an instant whose joint state or set-point did not come in time."""
+        if self.pending is None:
+            return
+        stamp_ns, since = self.pending
+        if stamp_ns <= self.last_command_ns:
+            self.pending = None
+        elif time.monotonic() - since > self.answer_timeout:
+            self.late_answers += 1
+            self.get_logger().warning(
+                f"no joint state or set-point for t = {stamp_ns / NS:.3f} s within "
+                f"{self.answer_timeout:g} s: answering with what is there",
+                throttle_duration_sec=2.0)
+            q, qd = self.states.get(stamp_ns) or self.fallback.state()
+            self._command(stamp_ns, q, qd)
 
-    def _hold(self, stamp_ns: int, q: np.ndarray, qd: np.ndarray) -> None:
-        if not self.holding or self.q_hold is None:
-            self.q_hold = q[: self.n_arm].copy()
-            if not self.holding:
-                self.get_logger().warning(
-                    "no velocity set-point for "
-                    f"{(stamp_ns - (self.last_setpoint_ns or 0)) / 1e9:.3f} s: holding the arm")
-        self.holding = True
-        qd_set = hold_setpoint(q[: self.n_arm], self.q_hold)
-        gravity = self.dynamics.gravity_torque(q)[: self.n_arm]
-        self.states.pop(stamp_ns, None)
-        self._publish(stamp_ns, self.law.torque(qd[: self.n_arm], qd_set, gravity))
+    # -- services -------------------------------------------------------------------
+    def _on_emergency_stop(self, request, response: Trigger.Response) -> Trigger.Response:
+        response.success = True
+        response.message = ("emergency stop already active" if self.emergency_stop else
+                            "emergency stop: the arm decelerates to rest; /reset to resume")
+        if not self.emergency_stop:
+            self.emergency_stop = True
+            self.track.abandon()
+            self.pub_stop.publish(Bool(data=True))
+            self.get_logger().error(response.message)
+        return response
 
-    def _publish(self, stamp_ns: int, tau: np.ndarray) -> None:
+    def _on_reset(self, request, response: Trigger.Response) -> Trigger.Response:
+        response.success = self.emergency_stop
+        response.message = ("emergency stop released" if self.emergency_stop
+                            else "no emergency stop to reset")
+        if self.emergency_stop:
+            self.emergency_stop = False
+            self.pub_stop.publish(Bool(data=False))
+            self.get_logger().info(response.message)
+        return response
+
+    # -- commands -------------------------------------------------------------------
+    def _stop_reason(self, stamp_ns: int) -> tuple[int, str] | None:
+        """(level, why) if the arm must be stopped at this instant, else None."""
+        if self.emergency_stop:
+            return ERROR, "emergency stop (call /reset to resume)"
+        for watch, what in ((self.joint_states_watch, "joint states"),
+                            (self.setpoints_watch, "velocity set-points")):
+            if not watch.seen:
+                return WARN, f"holding the arm: no {what} yet"
+            if watch.stale(stamp_ns):
+                return ERROR, (f"{what} stale (none for more than "
+                               f"{watch.stale_ns / NS:g} s): arm stopped")
+        return None
+
+    def _command(self, stamp_ns: int, q: np.ndarray, qd: np.ndarray) -> None:
+        """Publish the torques of instant `stamp_ns` from the measurement (q, q̇)."""
+        n = self.n_arm
+        stop = self._stop_reason(stamp_ns)
+        if stop is not None:
+            level, self.stop_reason = stop
+            if not self.stop.engaged:
+                self.stop.engage(stamp_ns / NS, q[:n], qd[:n])
+            qd_set, qdd_set = self.stop.setpoint(stamp_ns / NS, q[:n])
+            effort_ref = held_arm_torque(self.dynamics.mass_matrix(q),
+                                         self.dynamics.bias_torque(q, qd), qdd_set)
+            self.health.set(level, self.stop_reason)
+        else:
+            if self.stop.engaged:
+                self.stop.release()
+                self.stop_reason = ""
+            qd_set = self.setpoints.get(stamp_ns, self.last_setpoint)
+            ref, t_rel = self.track.reference_at(stamp_ns)
+            effort_ref = held_reference_effort(ref, t_rel, self.control_ns / NS)
+            self.health.set(OK, "following the velocity set-points")
         self.last_command_ns = stamp_ns
-        self.pub.publish(joint_state(self.actuated, stamp_ns, effort=tau))
+        self.pending = None
+        for buffer in (self.states, self.setpoints):
+            for k in [k for k in buffer if k <= stamp_ns]:
+                del buffer[k]
+        tau = self.law.torque(qd[:n], qd_set, effort_ref)
+        self.commands += 1
+        self.pub.publish(joint_state(self.actuated, stamp_ns, effort=tau,
+                                     frame_id=self.get_name()))
 
     def close(self) -> None:
         self.dynamics.close()
+
+
+def _trim(buffer: OrderedDict) -> None:
+    while len(buffer) > BUFFER:
+        buffer.popitem(last=False)
 
 
 def main(argv=None) -> int:
     _, rclpy_args = parse_node_args(
         "twokpi-joint-controller", "joint_controller",
         "Low-level joint velocity loop (paper §5): /joint_states + /joint_velocity_setpoint "
-        "+ /reference → /joint_efforts (τ^r + K(q̇_set − q̇)), every control period.", argv)
+        "+ /reference → /joint_efforts (τ^r + K(q̇_set − q̇)), every control period; stops "
+        "the arm safely on stale inputs or /emergency_stop (/reset resumes).", argv)
     return spin_node(lambda ctx: JointControllerNode(context=ctx), rclpy_args)

@@ -3,7 +3,9 @@
 STREAM is for the periodic data (measurements, set-points, commands): reliable, with
 a history long enough (4 s at 250 Hz) that a subscriber that falls behind for a
 while, the recorder under CPU load above all, catches up instead of losing samples.
-LATCHED is for data published once that late joiners must still get.
+LATCHED is for data published once that late joiners must still get. EVENTS is for
+state changes published when they happen: latched too, and deep enough that a
+subscriber that is slow to take them still sees every step of a quick sequence.
 """
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -11,3 +13,5 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 STREAM = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
+EVENTS = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                    reliability=ReliabilityPolicy.RELIABLE)

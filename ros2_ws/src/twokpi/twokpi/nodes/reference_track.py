@@ -2,7 +2,9 @@
 
 A controller starts on a rest reference (hanging, still) and switches to a newly
 received plan at the plan's start time; after its end a plan holds its final rest
-state, so the last plan stays in force until the next one starts.
+state, so the last plan stays in force until the next one starts. An aborted
+manoeuvre is abandoned: the hanging rest is in force again and plans not yet started
+are dropped. References arrive checked (validation.check_reference).
 """
 
 from __future__ import annotations
@@ -10,23 +12,27 @@ from __future__ import annotations
 from twokpi.core.model import RobotModel
 from twokpi.core.planner.maneuvers import plan
 from twokpi.core.reference import Reference, ReferenceSample
-from twokpi.nodes.convert import NS, msg_to_reference
-from twokpi_interfaces.msg import ReferenceTrajectory
+from twokpi.nodes.convert import NS
 
 
 class ReferenceTrack:
     def __init__(self, model: RobotModel, sample_period: float = 0.004):
-        self.current: Reference = plan("hold_down", hold_time=sample_period,
-                                       sample_period=sample_period, model=model)
+        self.rest: Reference = plan("hold_down", hold_time=sample_period,
+                                    sample_period=sample_period, model=model)
+        self.current = self.rest
         self.current_start_ns = 0
         self.pending: list[tuple[Reference, int]] = []
         self.received = 0
 
-    def add(self, msg: ReferenceTrajectory) -> None:
-        ref, start_ns = msg_to_reference(msg)
+    def add(self, ref: Reference, start_ns: int) -> None:
         self.pending.append((ref, start_ns))
         self.pending.sort(key=lambda item: item[1])
         self.received += 1
+
+    def abandon(self) -> None:
+        """Drop the manoeuvre in force and those pending: back to the hanging rest."""
+        self.current, self.current_start_ns = self.rest, 0
+        self.pending.clear()
 
     def reference_at(self, t_ns: int) -> tuple[Reference, float]:
         """The reference in force at `t_ns`, and the time into its manoeuvre (s)."""

@@ -9,6 +9,7 @@ SIGINT and SIGTERM shut the node down cleanly, between callbacks (its `close()` 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -16,6 +17,7 @@ from typing import Callable, Sequence
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -98,7 +100,7 @@ def spin_node(make_node: Callable[[rclpy.context.Context], Node], rclpy_args: li
     node = None
     try:
         node = make_node(context)
-        executor = SingleThreadedExecutor(context=context)
+        executor = make_executor(context)
         executor.add_node(node)
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
@@ -114,6 +116,25 @@ def spin_node(make_node: Callable[[rclpy.context.Context], Node], rclpy_args: li
             node.destroy_node()
         context.try_shutdown()
     return 0
+
+
+#: Executor of every node script, by the TWOKPI_EXECUTOR environment variable.
+EXECUTORS = ("events", "single")
+
+
+def make_executor(context: rclpy.context.Context):
+    """rclpy's EventsExecutor, unless TWOKPI_EXECUTOR=single asks for the classic one.
+
+    The events executor keeps its queue in C++ instead of rebuilding a wait set in
+    Python at every wake-up: it halves the graph's CPU and its sensor-to-torque latency
+    (README, Performance). It is marked experimental in Jazzy, hence the way back.
+    """
+    choice = os.environ.get("TWOKPI_EXECUTOR", "events")
+    if choice not in EXECUTORS:
+        raise ConfigError(f"TWOKPI_EXECUTOR={choice!r}: expected one of {', '.join(EXECUTORS)}")
+    if choice == "events":
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
 
 def flush_publishers(node: Node, timeout: float = 1.0) -> None:

@@ -12,6 +12,10 @@ Two modes (parameter `mode`):
   is logged and the last one is held, so a missing controller cannot hang the graph.
 - realtime: a wall-clock timer paces the physics; whatever command has arrived is used.
 
+Effort commands are checked (nodes/validation.py) and taken from the joint controller
+only, like a drive listening to one controller: another publisher's are rejected and
+counted ("foreign").
+
 Physics starts once the control chain is connected (`wait_for_controller`) and, with
 `start_paused`, once someone calls `/sim/start` (std_srvs/Trigger): the graph script
 does so when every node, the recorder included, has subscribed to every topic.
@@ -39,7 +43,7 @@ from twokpi.nodes.convert import joint_state, ns_to_stamp, seconds_to_ns, stamp_
 from twokpi.nodes.health import Health
 from twokpi.nodes.params import require
 from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
-from twokpi.nodes.validation import InputGuard
+from twokpi.nodes.validation import InputGuard, check_joint_array
 from twokpi.nodes.qos import LATCHED, STREAM
 from twokpi.sim.plant import PybulletPlant
 from twokpi.sim.timing import TimingStats
@@ -95,7 +99,9 @@ class SimNode(Node):
         self.pub_tf = self.create_publisher(TFMessage, "/tf", 10)
         self.pub_description = self.create_publisher(String, "/robot_description", LATCHED)
         self.pub_description.publish(String(data=self.model.urdf_text))
-        self.guard = InputGuard(self, "joint_efforts", self.actuated, field="effort")
+        self.guard = InputGuard(
+            self, "/joint_efforts",
+            lambda m, now: check_joint_array(m, self.actuated, "effort", now))
         effort_sub = self.create_subscription(JointState, "/joint_efforts", self._on_effort,
                                               STREAM)
         self.create_service(Trigger, "/sim/start", self._on_start)
@@ -105,7 +111,7 @@ class SimNode(Node):
             "sim_time": self.t_ns / 1e9, "commands_applied": self.commands_applied,
             "commands_rejected": self.guard.rejected_total,
             "lockstep_timeouts": self.lockstep_timeouts,
-            "timing": json.dumps(self.timing.summary())})
+            "timing": json.dumps(self.timing.summary())}, (self.guard,))
         self.t_ns = 0
         self.measurement_index = 0
         self.awaiting_ns: int | None = None
@@ -163,6 +169,7 @@ class SimNode(Node):
         reading = self.plant.encoders()
         msg = EncoderState()
         msg.header.stamp = stamp
+        msg.header.frame_id = self.get_name()  # the sender (nodes/validation.SENDERS)
         msg.name = self.names
         msg.count = [int(c) for c in reading.counts]
         msg.resolution = [float(r) for r in self.resolution]
@@ -233,7 +240,7 @@ class SimNode(Node):
 
     # -- commands ---------------------------------------------------------------
     def _on_effort(self, msg: JointState) -> None:
-        effort = self.guard.check(msg, now_ns=self.t_ns)
+        effort = self.guard.check(msg, self.t_ns)
         if effort is None:
             return
         self.plant.set_torques(effort)

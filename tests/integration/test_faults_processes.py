@@ -1,0 +1,285 @@
+"""Faults on the graph as separate processes (lockstep), one after the other:
+1. a rogue process floods the command topics during a swing-up;
+2. the derivator is killed (SIGKILL) while the pendulum is held upright, then
+   restarted: the fallen pendulum is damped and a new swing-up succeeds;
+3. the emergency stop is called while the pendulum is held upright, plans are refused,
+   /reset brings the graph back to idle and a plan is accepted again.
+
+One graph run serves every test of this module (about a minute). What is judged comes
+from a probe (tests/support/faultprobe.py): true arm speeds (/ground_truth/joint_states),
+the joint controller's torques, the pendulum controller's mode, /diagnostics.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from std_srvs.srv import Trigger
+
+from faultprobe import FaultProbe
+from twokpi.core.model import load_robot_model
+from twokpi.nodes.convert import NS, stamp_to_ns
+from twokpi.nodes.runner import make_executor
+from twokpi.nodes.swing_client import SwingClient
+from twokpi_bringup.graph import Graph
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+MODEL = load_robot_model()
+#: Arm joint speed (rad/s) under which the arm counts as at rest.
+REST_SPEED = 0.15
+#: Rogue messages per /clock tick (4 ms) on each command topic: 12 times the genuine rate.
+FLOOD = 4
+#: Hold upright during which a fault is made (sim s): long enough that the fault falls
+#: inside it although the probe trails the lockstep simulator (the fault is made at the
+#: probe's time). Each fault checks that it did.
+HOLD = 6.0
+ROGUE = Path(__file__).parents[1] / "support" / "rogue.py"
+
+
+class Run:
+    """Drives the scenario and keeps what the tests judge."""
+
+    def __init__(self, context, graph: Graph):
+        self.context, self.graph = context, graph
+        # The nodes' own executor: the probe takes every stream of a graph that runs
+        # faster than real time, and must not trail it by seconds.
+        self.executor = make_executor(context)
+        self.probe = FaultProbe(context)
+        self.executor.add_node(self.probe)
+
+    def spin_until(self, condition, timeout=120.0, what=""):
+        deadline = time.monotonic() + timeout
+        while not condition():
+            assert time.monotonic() < deadline, f"timed out waiting for {what}"
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def swing(self, maneuver, **kw) -> SwingClient:
+        client = SwingClient(context=self.context, settle_time=1.0)
+        self.executor.add_node(client)
+        self.spin_until(client.client.service_is_ready, what="/plan")
+        assert client.wait_listening(self.executor.spin_once, 60.0), "no controller streams"
+        client.request(maneuver, **kw)
+        self.spin_until(lambda: client.response is not None, what=f"an answer to {maneuver}")
+        return client
+
+    def call(self, service: str) -> Trigger.Response:
+        client = self.probe.triggers[service]
+        self.spin_until(client.service_is_ready, what=service)
+        future = client.call_async(Trigger.Request())
+        self.spin_until(future.done, what=f"an answer from {service}")
+        return future.result()
+
+    def diagnostics(self, node: str) -> dict:
+        self.spin_until(lambda: self.probe.latest(node), what=f"diagnostics of {node}")
+        return self.probe.latest(node)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    logs = tmp_path_factory.mktemp("fault_logs")
+    graph = Graph(mode="lockstep", log_dir=logs)
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    graph.start()
+    try:
+        graph.wait_ready(context, timeout=90.0)
+        r = Run(context, graph)
+        _flood(r)
+        _kill_derivator(r)
+        _restart_derivator(r)
+        _emergency_stop(r)
+    finally:
+        exit_codes = graph.stop()
+    r.exit_codes = exit_codes
+    yield r
+    context.try_shutdown()
+
+
+def _flood(r: Run) -> None:
+    rogue = subprocess.Popen([sys.executable, str(ROGUE), str(FLOOD)], env=dict(os.environ),
+                             stdout=subprocess.PIPE, text=True)
+    try:
+        assert rogue.stdout.readline().strip() == "rogue up"
+        r.spin_until(lambda: int(r.probe.latest("sim").get(
+            "rejected /joint_efforts foreign", 0)) > 0, timeout=30.0, what="the rogue")
+        t0, wall0 = r.probe.now_ns, time.monotonic()
+        r.flood_swing = r.swing("swing_up")
+        r.spin_until(lambda: r.flood_swing.done, what="the swing-up under the flood")
+        r.flood_sim_rate = (r.probe.now_ns - t0) / NS / (time.monotonic() - wall0)
+    finally:
+        rogue.send_signal(signal.SIGINT)
+        r.rogue_sent = int(rogue.communicate(timeout=20)[0].split()[-1])
+    # Until the nodes have taken the rogue's last messages: two reports (once a second)
+    # with the same count.
+    counted = {"sim": "rejected /joint_efforts foreign",
+               "joint_controller": "rejected /joint_velocity_setpoint foreign"}
+
+    def settled(node, key):
+        counts = [s.values.get(key) for s in r.probe.statuses if s.name == node]
+        return len(counts) >= 2 and counts[-1] == counts[-2] and counts[-1] is not None
+    r.spin_until(lambda: all(settled(n, k) for n, k in counted.items()), timeout=20.0,
+                 what="the rogue's messages counted")
+    r.after_flood = {n: r.diagnostics(n) for n in counted}
+
+
+def _kill_derivator(r: Run) -> None:
+    r.hold = r.swing("hold_up", hold_time=HOLD)
+    assert r.hold.response.success, r.hold.response.message
+    start = stamp_to_ns(r.hold.response.start_time)
+    kill_at = start + int(0.5 * NS)
+    r.spin_until(lambda: r.probe.now_ns >= kill_at, what="the hold upright")
+    r.graph.procs["derivator"].send_signal(signal.SIGKILL)
+    killed_at = r.probe.now_ns  # the probe may lag the simulator: only a lower bound
+    r.spin_until(lambda: r.probe.now_ns >= killed_at + int(1.5 * NS), what="after the kill")
+    r.t_kill = r.probe.last_joint_state_ns  # the last measurement the derivator gave
+    assert start < r.t_kill < start + int((HOLD - 2.0) * NS), "the kill missed the hold"
+    r.spin_until(lambda: r.hold.done, timeout=30.0, what="the hold's end")
+    r.dead_after_kill = r.graph.dead()
+    r.refused_while_dead = r.swing("swing_down").response
+
+
+def _restart_derivator(r: Run) -> None:
+    r.graph.restart("derivator")
+    r.t_restart = r.probe.now_ns
+    r.spin_until(lambda: r.probe.mode == "idle_down" and r.probe.modes[-1][0] > r.t_restart,
+                 timeout=180.0, what="idle_down after the restart")
+    r.t_idle = r.probe.now_ns
+    r.after = r.swing("swing_up")
+    r.spin_until(lambda: r.after.done, timeout=120.0, what="the swing-up after the restart")
+
+
+def _emergency_stop(r: Run) -> None:
+    r.held = r.swing("hold_up", hold_time=HOLD)  # upright after the last swing-up
+    assert r.held.response.success, r.held.response.message
+    start = stamp_to_ns(r.held.response.start_time)
+    stop_at = start + int(0.5 * NS)
+    r.spin_until(lambda: r.probe.now_ns >= stop_at, what="the hold upright")
+    r.stopped = r.call("/emergency_stop")
+    r.spin_until(lambda: any("emergency stop" in s.message
+                             for s in r.probe.errors_of("joint_controller")), what="the stop")
+    r.t_stop = next(s.stamp_ns for s in r.probe.errors_of("joint_controller")
+                    if "emergency stop" in s.message)  # its first command stopping
+    assert start < r.t_stop < start + int((HOLD - 2.0) * NS), "the stop missed the hold"
+    r.spin_until(lambda: r.probe.now_ns >= r.t_stop + int(1.5 * NS), what="after the stop")
+    r.spin_until(lambda: r.held.done, timeout=30.0, what="the hold's end")
+    r.refused_while_stopped = r.swing("swing_down").response
+    r.released = r.call("/reset")
+    r.t_reset = r.probe.now_ns
+    r.spin_until(lambda: r.probe.mode == "idle_down" and r.probe.modes[-1][0] > r.t_reset,
+                 timeout=180.0, what="idle_down after the reset")
+    r.t_idle_after_reset = r.probe.now_ns
+    r.released_again = r.call("/reset")
+    r.accepted_after_reset = r.swing("swing_up").response
+
+
+def test_a_rogue_process_flooding_commands_stalls_and_steers_nothing(run):
+    out = run.flood_swing.summary()
+    sim, jc = run.after_flood["sim"], run.after_flood["joint_controller"]
+    print(f"flood: rogue sent {run.rogue_sent} per topic, sim at {run.flood_sim_rate:.2f} x "
+          f"real time; {out}")
+    assert out["success"], out
+    assert out["max_angle_from_up_in_hold_deg"] < 2.0
+    assert out["max_position_error"]["swing_up"] < 0.05
+    assert max(out["max_abs_torque"]) < 15.0  # the joint controller's, as in any swing-up
+    # Nothing stalled: no lockstep wait ran out, and instants answered without their
+    # inputs (after answer_timeout) stay the odd one a loaded machine causes, where a
+    # controller swamped by the flood would have to answer most of them so.
+    instants = int(jc["commands"])
+    assert sim["lockstep_timeouts"] == "0" and int(jc["late_answers"]) < 0.05 * instants
+    # The flood reached both nodes at over 10x the genuine rate, every rogue message was
+    # rejected as foreign (none for another reason) and none was taken: the simulator
+    # applied one effort, the joint controller took one set-point, per control instant.
+    swing_instants = (run.flood_swing.response.duration + 1.5) / 0.012
+    for node, key in ((sim, "rejected /joint_efforts foreign"),
+                      (jc, "rejected /joint_velocity_setpoint foreign")):
+        assert 10 * swing_instants < int(node[key]) <= run.rogue_sent, key
+    assert not [k for k in list(sim) + list(jc)
+                if k.startswith("rejected /") and "foreign" not in k]
+    assert int(sim["commands_applied"]) <= float(sim["sim_time"]) / 0.012 + 2
+    assert int(jc["accepted /joint_velocity_setpoint"]) <= int(jc["commands"]) + 1
+
+
+def test_killed_derivator_the_arm_rests_within_half_a_second_and_the_fault_is_reported(run):
+    # Judged up to the derivator's return (its first output; the recovery moves the arm)
+    back = run.probe.joint_states_back(run.t_kill)
+    assert back is not None, "no joint states after the restart"
+    rest = run.probe.rest_time(run.t_kill, back, REST_SPEED)
+    speed, torque = run.probe.peaks(run.t_kill, back)
+    print(f"derivator killed: arm at rest after {rest} s; peak speeds {speed} rad/s, "
+          f"torques {torque} N·m")
+    assert rest is not None and rest < 0.5
+    assert np.all(speed < MODEL.velocity_limit) and np.all(torque <= MODEL.effort_limit)
+    errors = run.probe.errors_of("joint_controller")
+    assert any("joint states stale" in s.message for s in errors)
+    assert run.dead_after_kill == {"derivator": -signal.SIGKILL}  # the others stayed up
+    held = run.hold.summary()  # the first controller to report the fault ends it
+    assert not held["success"] and "joint states" in held["message"], held
+    assert not run.refused_while_dead.success
+    assert "stale_input" in run.refused_while_dead.message
+
+
+def test_restarted_derivator_the_fallen_pendulum_is_damped_and_a_swing_up_succeeds(run):
+    after_restart = [(t, mode) for t, mode in run.probe.modes
+                     if run.t_restart <= t <= run.t_idle]
+    modes = [mode for _, mode in after_restart]
+    back = next(t for t, mode in after_restart if mode == "aborted")
+    print(f"derivator restarted: joint states back {(back - run.t_restart) / NS:.2f} s of "
+          f"sim time later, then idle_down after {(run.t_idle - back) / NS:.2f} s: {modes}")
+    # (a derivator catching up after its restart may lag /clock: stale_input meanwhile)
+    recovery = [m for m in modes if m != "stale_input"]
+    assert recovery[0] == "aborted" and recovery[-1] == "idle_down"
+    assert {"damping", "settling"} <= set(recovery[1:-1]) <= {"aborted", "damping", "settling"}
+    assert any("aborted: no joint states for" in s.message
+               for s in run.probe.errors_of("pendulum_controller"))
+    out = run.after.summary()
+    print(f"swing-up after the recovery: max |H - H^r| {out['max_position_error']}")
+    assert out["success"], out
+    assert out["max_position_error"]["swing_up"] < 0.05
+
+
+def test_emergency_stop_rests_the_arm_and_plans_wait_for_reset(run):
+    assert run.stopped.success and "emergency stop" in run.stopped.message
+    # Judged up to the reset's effect (the damping that follows moves the arm)
+    released = run.probe.first_state_in_mode("damping", run.t_stop)
+    assert released is not None, "no damping after the reset"
+    rest = run.probe.rest_time(run.t_stop, released, REST_SPEED)
+    speed, torque = run.probe.peaks(run.t_stop, released)
+    print(f"emergency stop: arm at rest after {rest} s; peak speeds {speed} rad/s, "
+          f"torques {torque} N·m")
+    assert rest is not None and rest < 0.5
+    assert np.all(speed < MODEL.velocity_limit) and np.all(torque <= MODEL.effort_limit)
+    assert any("aborted: emergency stop" in s.message
+               for s in run.probe.errors_of("pendulum_controller"))
+    held = run.held.summary()
+    assert not held["success"], held
+    fallen = [s.angle_from_up for s in run.probe.states
+              if run.t_stop < stamp_to_ns(s.header.stamp) < released]
+    assert max(fallen) > math.radians(30.0)  # the arm at rest, the pendulum fell
+    assert not run.refused_while_stopped.success
+    assert "emergency stop" in run.refused_while_stopped.message
+
+
+def test_reset_brings_the_graph_back_to_idle_ready_for_a_plan(run):
+    assert run.released.success
+    modes = [mode for t, mode in run.probe.modes if run.t_reset <= t <= run.t_idle_after_reset]
+    print(f"reset: idle_down after {(run.t_idle_after_reset - run.t_reset) / NS:.2f} s of "
+          f"sim time: {modes}")
+    assert modes[0] == "damping" and modes[-1] == "idle_down" and "settling" in modes
+    assert not run.released_again.success  # nothing left to reset
+    assert run.accepted_after_reset.success, run.accepted_after_reset.message
+
+
+def test_every_node_exits_cleanly_after_the_faults(run):
+    assert run.exit_codes == {name: 0 for name in run.exit_codes}, run.exit_codes
+    assert set(run.exit_codes) == {"sim", "derivator", "pendulum_controller",
+                                   "joint_controller", "planner"}
