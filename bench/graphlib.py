@@ -207,9 +207,10 @@ def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
                        states=client.states, efforts=list(client.efforts), truth=truth)
         run.machine = machine_load(mach0, mach1, wall,
                                    sum(run.cpu.values()) + run.cpu_bench)
-        executor.remove_node(client)
     finally:
         if client is not None:
+            executor.remove_node(client)
+            executor.shutdown()  # before the context: its guard conditions belong to it
             client.destroy_node()
         codes = graph.stop()
         context.try_shutdown()

@@ -217,7 +217,11 @@ def test_killed_derivator_the_arm_rests_within_half_a_second_and_the_fault_is_re
     speed, torque = run.probe.peaks(run.t_kill, back)
     print(f"derivator killed: arm at rest after {rest} s; peak speeds {speed} rad/s, "
           f"torques {torque} N·m")
-    assert rest is not None and rest < 0.5
+    moving = [(round((t - run.t_kill) / NS, 3), v.round(2).tolist()) for t, v in run.probe.truth
+              if run.t_kill <= t <= back and v.max() >= REST_SPEED]
+    assert rest is not None and rest < 0.5, (
+        f"window {(back - run.t_kill) / NS:.3f} s; moving (s after the kill, |q̇|): "
+        f"{moving[:3]} ... {moving[-3:]}; modes {run.probe.modes[-8:]}")
     assert np.all(speed < MODEL.velocity_limit) and np.all(torque <= MODEL.effort_limit)
     errors = run.probe.errors_of("joint_controller")
     assert any("joint states stale" in s.message for s in errors)
