@@ -192,3 +192,17 @@ def test_node_scripts_spin_with_the_executor_asked_for(ros_env):
     assert bad.returncode == 2, bad.stderr
     assert "TWOKPI_EXECUTOR='fast': expected one of events, single" in bad.stderr
     assert "Traceback" not in bad.stderr
+
+
+def test_graph_gives_the_joint_controller_a_short_answer_timeout_in_realtime_only():
+    from twokpi_bringup.graph import REALTIME_ANSWER_TIMEOUT, Graph
+
+    def answer_timeout(mode):
+        cmd = Graph(mode=mode).command("twokpi-joint-controller", "joint_controller")
+        return next((a.split(":=")[1] for a in cmd if a.startswith("answer_timeout:=")), None)
+
+    assert answer_timeout("lockstep") is None  # the YAML's, for lockstep
+    assert float(answer_timeout("realtime")) == REALTIME_ANSWER_TIMEOUT
+    yaml_value = {p.name: p.value for p in overrides_from_yaml(params_file(),
+                                                               "joint_controller")}
+    assert yaml_value["answer_timeout"] > REALTIME_ANSWER_TIMEOUT

@@ -38,7 +38,10 @@ joint_controller:
     control_period: 0.012        # s
     loop_time_constant: 0.066    # s, high-gain velocity loop (paper §6.1)
     stale_after: 0.05            # s without a set-point or joint states: fault, stop the arm
-    answer_timeout: 0.5          # wall s before an instant is answered without its inputs
+    # Wall s before an instant is answered without its inputs. Lockstep: long, so that a
+    # node held up for a moment (CPU load) does not drop out of the loop, after which the
+    # simulator would run on without it. twokpi-graph --mode realtime sets 0.5.
+    answer_timeout: 2.0
     stop_deceleration: 40.0      # rad/s², each joint's deceleration in a safe stop
 
 planner:

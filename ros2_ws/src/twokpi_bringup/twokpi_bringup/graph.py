@@ -33,6 +33,10 @@ NODES = (
 )
 RECORDER = ("twokpi-record", "recorder")
 
+#: The joint controller's answer_timeout in realtime mode (wall s; the YAML's is for
+#: lockstep). Its deadline check runs every quarter of it, hence not shorter.
+REALTIME_ANSWER_TIMEOUT = 0.5
+
 #: (topic, publishers, subscriptions) that must be matched before the graph is ready.
 LINKS = (
     ("/encoders", 1, 2),
@@ -85,6 +89,10 @@ class Graph:
             cmd = [_bin(executable), "--params-file", str(self.params)]
         if node == "sim":
             ros = ["-p", f"mode:={self.mode}", "-p", "start_paused:=true", *ros]
+        if node == "joint_controller" and self.mode == "realtime":
+            # A real-time simulator applies what has come: waiting long for a late
+            # input only holds the old torque longer.
+            ros = ["-p", f"answer_timeout:={REALTIME_ANSWER_TIMEOUT}", *ros]
         if node == "recorder":
             # As deep as the publishers' history (nodes/qos.py): a recorder that falls
             # behind under load catches up instead of dropping samples.
