@@ -5,14 +5,9 @@ from __future__ import annotations
 import math
 
 import pytest
-from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
 
-from twokpi.nodes.convert import msg_to_reference, ns_to_stamp, stamp_to_ns
-from twokpi.nodes.params import overrides_from_yaml
-from twokpi.nodes.planner import LATCHED, PlannerNode
-from twokpi_bringup import params_file
-from twokpi_interfaces.msg import ReferenceTrajectory
+from plannerrig import planner_rig
+from twokpi.nodes.convert import msg_to_reference, stamp_to_ns
 from twokpi_interfaces.srv import PlanManeuver
 
 pytestmark = pytest.mark.ros
@@ -20,30 +15,18 @@ pytestmark = pytest.mark.ros
 
 @pytest.fixture
 def planner(executor):
-    node = executor.add(PlannerNode(context=executor.context,
-                                    parameter_overrides=overrides_from_yaml(params_file(),
-                                                                            "planner")))
-    user = executor.add(Node("user", context=executor.context))
-    references: list[ReferenceTrajectory] = []
-    user.create_subscription(ReferenceTrajectory, "/reference", references.append, LATCHED)
-    clock = user.create_publisher(Clock, "/clock", 10)
-    client = user.create_client(PlanManeuver, "/plan")
-    assert executor.spin_until(client.service_is_ready)
+    rig = planner_rig(executor)
 
     def call(maneuver, radius=0.0, hold_time=0.0, start_delay=0.0):
-        future = client.call_async(PlanManeuver.Request(
+        future = rig.client.call_async(PlanManeuver.Request(
             maneuver=maneuver, radius=radius, hold_time=hold_time, start_delay=start_delay))
         assert executor.spin_until(future.done, timeout=30.0)
         return future.result()
 
     def set_time(seconds):
-        ns = int(seconds * 1e9)
-        clock.publish(Clock(clock=ns_to_stamp(ns)))
-        assert executor.spin_until(lambda: node.get_clock().now().nanoseconds == ns)
+        rig.set_time(int(seconds * 1e9))
 
-    assert executor.spin_until(lambda: clock.get_subscription_count() >= 1)
-    set_time(1.0)
-    return node, call, set_time, references, executor
+    return rig.node, call, set_time, rig.references, executor
 
 
 def test_valid_request_publishes_the_reference(planner):

@@ -10,17 +10,11 @@ from __future__ import annotations
 import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
-from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
 
+from plannerrig import planner_rig
 from twokpi.core.planner.validate import MANEUVERS
-from twokpi.nodes.convert import ns_to_stamp, seconds_to_ns, stamp_to_ns
-from twokpi.nodes.params import overrides_from_yaml
-from twokpi.nodes.planner import PlannerNode
-from twokpi.nodes.qos import LATCHED
+from twokpi.nodes.convert import seconds_to_ns, stamp_to_ns
 from twokpi.nodes.validation import check_reference
-from twokpi_bringup import params_file
-from twokpi_interfaces.msg import ReferenceTrajectory
 from twokpi_interfaces.srv import PlanManeuver
 
 pytestmark = pytest.mark.ros
@@ -46,23 +40,8 @@ requests = st.one_of(wild, plausible)
 
 @pytest.fixture
 def planner(executor):
-    node = executor.add(PlannerNode(
-        context=executor.context,
-        parameter_overrides=overrides_from_yaml(params_file(), "planner")))
-    user = executor.add(Node("user", context=executor.context))
-    references: list[ReferenceTrajectory] = []
-    user.create_subscription(ReferenceTrajectory, "/reference", references.append, LATCHED)
-    clock = user.create_publisher(Clock, "/clock", 10)
-    client = user.create_client(PlanManeuver, "/plan")
-    assert executor.spin_until(client.service_is_ready)
-    assert executor.spin_until(lambda: clock.get_subscription_count() >= 1)
-
-    def set_time(ns):
-        clock.publish(Clock(clock=ns_to_stamp(ns)))
-        assert executor.spin_until(lambda: node.get_clock().now().nanoseconds == ns)
-
-    set_time(1_000_000_000)
-    return node, client, set_time, references, executor
+    rig = planner_rig(executor)
+    return rig.node, rig.client, rig.set_time, rig.references, executor
 
 
 @settings(max_examples=60, deadline=None, derandomize=True,
