@@ -37,6 +37,12 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 MODEL = load_robot_model()
 #: Arm joint speed (rad/s) under which the arm counts as at rest.
 REST_SPEED = 0.15
+#: Arm joint speed (rad/s) the held arm stays under once at rest. The pendulum falls
+#: and swings on it meanwhile (nothing damps it until the fault is over), and its pull
+#: jostles the arm: up to about 0.7 rad/s in the worst run seen, 0.15 in most.
+HELD_SPEED = 1.0
+#: How long the arm must stay under REST_SPEED to count as stopped (ns).
+STILL_NS = 200_000_000
 #: Rogue messages per /clock tick (4 ms) on each command topic: 12 times the genuine rate.
 FLOOD = 4
 #: Hold upright during which a fault is made (sim s): long enough that the fault falls
@@ -167,8 +173,11 @@ def _emergency_stop(r: Run) -> None:
     r.stopped = r.call("/emergency_stop")
     r.spin_until(lambda: any("emergency stop" in s.message
                              for s in r.probe.errors_of("joint_controller")), what="the stop")
-    r.t_stop = next(s.stamp_ns for s in r.probe.errors_of("joint_controller")
-                    if "emergency stop" in s.message)  # its first command stopping
+    # The control instant of its first stopping command (a status's own stamp is the
+    # node's /clock when it was sent, which may trail)
+    r.t_stop = next(int(s.values["stopped_since_ns"])
+                    for s in r.probe.errors_of("joint_controller")
+                    if "emergency stop" in s.message)
     assert start < r.t_stop < start + int((HOLD - 2.0) * NS), "the stop missed the hold"
     r.spin_until(lambda: r.probe.now_ns >= r.t_stop + int(1.5 * NS), what="after the stop")
     r.spin_until(lambda: r.held.done, timeout=30.0, what="the hold's end")
@@ -209,20 +218,36 @@ def test_a_rogue_process_flooding_commands_stalls_and_steers_nothing(run):
     assert int(jc["accepted /joint_velocity_setpoint"]) <= int(jc["commands"]) + 1
 
 
-def test_killed_derivator_the_arm_rests_within_half_a_second_and_the_fault_is_reported(run):
-    # Judged up to the derivator's return (its first output; the recovery moves the arm)
-    back = run.probe.joint_states_back(run.t_kill)
-    assert back is not None, "no joint states after the restart"
-    rest = run.probe.rest_time(run.t_kill, back, REST_SPEED)
-    speed, torque = run.probe.peaks(run.t_kill, back)
-    print(f"derivator killed: arm at rest after {rest} s; peak speeds {speed} rad/s, "
-          f"torques {torque} N·m")
-    moving = [(round((t - run.t_kill) / NS, 3), v.round(2).tolist()) for t, v in run.probe.truth
-              if run.t_kill <= t <= back and v.max() >= REST_SPEED]
-    assert rest is not None and rest < 0.5, (
-        f"window {(back - run.t_kill) / NS:.3f} s; moving (s after the kill, |q̇|): "
-        f"{moving[:3]} ... {moving[-3:]}; modes {run.probe.modes[-8:]}")
+def _motion(run, since_ns: int, until_ns: int) -> str:
+    """What moved the arm in [since, until]: for the message of a failed rest check."""
+    moving = [(round((t - since_ns) / NS, 3), v.round(2).tolist()) for t, v in run.probe.truth
+              if since_ns <= t <= until_ns and v.max() >= REST_SPEED]
+    return (f"window {(until_ns - since_ns) / NS:.3f} s; moving (s after, |q̇|): "
+            f"{moving[:3]} ... {moving[-3:]} ({len(moving)} samples); "
+            f"modes {run.probe.modes[-8:]}")
+
+
+def _assert_stopped_and_held(run, what: str, since_ns: int, until_ns: int) -> None:
+    """The arm at rest within 0.5 s of `since_ns` (under REST_SPEED for STILL_NS), then
+    held (under HELD_SPEED), within its limits all along."""
+    stopped = run.probe.stop_time(since_ns, until_ns, REST_SPEED, STILL_NS)
+    rest = run.probe.rest_time(since_ns, until_ns, REST_SPEED)
+    speed, torque = run.probe.peaks(since_ns, until_ns)
+    held, _ = run.probe.peaks(since_ns + int((stopped or 0.0) * NS), until_ns)
+    print(f"{what}: arm at rest after {stopped} s (for good after {rest} s); peak speeds "
+          f"{speed} rad/s, then {held} rad/s; torques {torque} N·m")
+    assert stopped is not None and stopped < 0.5, _motion(run, since_ns, until_ns)
+    assert held.max() < HELD_SPEED, _motion(run, since_ns, until_ns)
     assert np.all(speed < MODEL.velocity_limit) and np.all(torque <= MODEL.effort_limit)
+
+
+def test_killed_derivator_the_arm_rests_within_half_a_second_and_the_fault_is_reported(run):
+    # Judged up to the recovery, which moves the arm: it starts once the derivator is
+    # back (the probe may miss its first outputs, matching it anew, hence both)
+    back = min(t for t in (run.probe.joint_states_back(run.t_kill),
+                           run.probe.first_state_in_mode("damping", run.t_kill))
+               if t is not None)
+    _assert_stopped_and_held(run, "derivator killed", run.t_kill, back)
     errors = run.probe.errors_of("joint_controller")
     assert any("joint states stale" in s.message for s in errors)
     assert run.dead_after_kill == {"derivator": -signal.SIGKILL}  # the others stayed up
@@ -256,12 +281,7 @@ def test_emergency_stop_rests_the_arm_and_plans_wait_for_reset(run):
     # Judged up to the reset's effect (the damping that follows moves the arm)
     released = run.probe.first_state_in_mode("damping", run.t_stop)
     assert released is not None, "no damping after the reset"
-    rest = run.probe.rest_time(run.t_stop, released, REST_SPEED)
-    speed, torque = run.probe.peaks(run.t_stop, released)
-    print(f"emergency stop: arm at rest after {rest} s; peak speeds {speed} rad/s, "
-          f"torques {torque} N·m")
-    assert rest is not None and rest < 0.5
-    assert np.all(speed < MODEL.velocity_limit) and np.all(torque <= MODEL.effort_limit)
+    _assert_stopped_and_held(run, "emergency stop", run.t_stop, released)
     assert any("aborted: emergency stop" in s.message
                for s in run.probe.errors_of("pendulum_controller"))
     held = run.held.summary()

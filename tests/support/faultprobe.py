@@ -95,6 +95,21 @@ class FaultProbe(Node):
             return None
         return ((moving[-1] if moving else since_ns) - since_ns) / NS
 
+    def stop_time(self, since_ns: int, until_ns: int, speed: float,
+                  hold_ns: int) -> float | None:
+        """Sim seconds from `since_ns` to the first instant from which every arm joint's
+        true speed stays below `speed` for `hold_ns` (within `until_ns`); None if none."""
+        still_since = None
+        for t, v in sorted(((t, v) for t, v in self.truth if since_ns <= t <= until_ns),
+                           key=lambda item: item[0]):
+            if v.max() >= speed:
+                still_since = None
+            elif still_since is None:
+                still_since = t
+            if still_since is not None and t - still_since >= hold_ns:
+                return (still_since - since_ns) / NS
+        return None
+
     def peaks(self, since_ns: int, until_ns: int) -> tuple[np.ndarray, np.ndarray]:
         """Max |q̇| (true) and max |τ| (sent) of each arm joint in [since, until]."""
         speed = np.max([v for t, v in self.truth if since_ns <= t <= until_ns], axis=0)

@@ -206,3 +206,6 @@ def test_graph_gives_the_joint_controller_a_short_answer_timeout_in_realtime_onl
     yaml_value = {p.name: p.value for p in overrides_from_yaml(params_file(),
                                                                "joint_controller")}
     assert yaml_value["answer_timeout"] > REALTIME_ANSWER_TIMEOUT
+    # the joint controller answers an instant before the simulator stops waiting for it
+    sim = {p.name: p.value for p in overrides_from_yaml(params_file(), "sim")}
+    assert yaml_value["answer_timeout"] < sim["lockstep_timeout"]

@@ -12,7 +12,9 @@ sim:
     physics_dt: 0.001            # s, pybullet step
     measurement_period: 0.004    # s, encoders and /clock published every this
     control_period: 0.012        # s, lockstep waits for a command at these instants
-    lockstep_timeout: 2.0        # wall s to wait for a command before holding the last one
+    # Wall s to wait for a command before holding the last one: longer than the joint
+    # controller's answer_timeout, which answers every instant before that.
+    lockstep_timeout: 5.0
     wait_for_controller: true    # physics starts once the control chain is connected
     start_paused: false          # true: and once /sim/start (std_srvs/Trigger) is called
     tf_period: 0.04              # s, /tf of the links (for RViz / Foxglove)
