@@ -196,11 +196,7 @@ def main(argv=None) -> int:
                   f"p99 {lat['p99'] * 1e3:.2f} ms")
     print(benchlib.table(("module", "µs per call"),
                          sorted(results["module_us_per_call"].items())))
-    load = results.get("graph", {}).get("machine_during_run")
-    if load:
-        print(f"machine during the run: {load['machine_busy_cores']:.2f} of "
-              f"{benchlib.os.cpu_count()} cores busy, {load['other_work_cores']:.2f} of them "
-              f"other work than this benchmark (steal {load['steal_cores']:.2f})")
+    benchlib.print_machine_load(results.get("graph", {}).get("machine_during_run"))
     print(f"-> {path}")
     return 0
 

@@ -115,11 +115,7 @@ def main(argv=None) -> int:
           f"(since the start {missed_total} of {timing.get('control_instants')})")
     print(benchlib.table(("node", "CPU (share of a core)"),
                          sorted(run.cpu.items()) + [("(bench probe)", run.cpu_bench)]))
-    load = results["machine_during_run"]
-    if load:
-        print(f"machine during the run: {load['machine_busy_cores']:.2f} of "
-              f"{benchlib.os.cpu_count()} cores busy, {load['other_work_cores']:.2f} of them "
-              f"other work than this benchmark (steal {load['steal_cores']:.2f})")
+    benchlib.print_machine_load(results["machine_during_run"])
     print(f"-> {path}")
     return 0
 

@@ -184,3 +184,11 @@ def cpu_share(before: dict, after: dict, wall: float) -> dict[str, float]:
     """{node: fraction of one core} between two snapshots `wall` seconds apart."""
     return {n: (after[n] - before[n]) / wall for n in before
             if before.get(n) is not None and after.get(n) is not None and wall > 0}
+
+
+def print_machine_load(load: dict | None) -> None:
+    """The line on how busy the machine was during a graph run (machine_load's dict)."""
+    if load:
+        print(f"machine during the run: {load['machine_busy_cores']:.2f} of "
+              f"{os.cpu_count()} cores busy, {load['other_work_cores']:.2f} of them "
+              f"other work than this benchmark (steal {load['steal_cores']:.2f})")

@@ -136,10 +136,10 @@ class JointControllerNode(Node):
         self.create_service(Trigger, "/reset", self._on_reset)
         guards = (self.guard_states, self.guard_setpoints, self.guard_encoders,
                   self.guard_reference)
-        self.stopped_since_ns = -1  # the control instant the arm began to stop at
         self.health = Health(self, inputs, lambda: {
             "following": not self.stop.engaged, "stop_reason": self.stop_reason,
-            "stopped_since_ns": self.stopped_since_ns,
+            # the control instant the arm began to stop at (-1: following)
+            "stopped_since_ns": round(self.stop.t0 * NS) if self.stop.engaged else -1,
             "emergency_stop": self.emergency_stop, "late_answers": self.late_answers,
             "commands": self.commands,
             "rejected": sum(g.rejected_total for g in guards)}, guards)
@@ -273,7 +273,6 @@ class JointControllerNode(Node):
             level, self.stop_reason = stop
             if not self.stop.engaged:
                 self.stop.engage(stamp_ns / NS, q[:n], qd[:n])
-                self.stopped_since_ns = stamp_ns
             qd_set, qdd_set = self.stop.setpoint(stamp_ns / NS, q[:n])
             effort_ref = held_arm_torque(self.dynamics.mass_matrix(q),
                                          self.dynamics.bias_torque(q, qd), qdd_set)
@@ -282,7 +281,6 @@ class JointControllerNode(Node):
             if self.stop.engaged:
                 self.stop.release()
                 self.stop_reason = ""
-                self.stopped_since_ns = -1
             qd_set = self.setpoints.get(stamp_ns, self.last_setpoint)
             ref, t_rel = self.track.reference_at(stamp_ns)
             effort_ref = held_reference_effort(ref, t_rel, self.control_ns / NS)
