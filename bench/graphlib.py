@@ -88,8 +88,9 @@ def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
     run.efforts); ground_truth: also subscribe to /ground_truth/joint_states (run.truth:
     one more subscriber at the measurement rate, so not for speed measurements);
     start_delay: sim seconds between the /plan answer and the start (0: the planner's);
-    fifo_priority: run every thread of the node processes under SCHED_FIFO at this
-    priority (needs CAP_SYS_NICE; the kernel's RT throttling keeps 5 % for the rest);
+    fifo_priority: the graph's --fifo (the control chain under SCHED_FIFO at this
+    priority once built; needs CAP_SYS_NICE; the kernel's RT throttling keeps 5 % for
+    the rest);
     groups: the graph's process groups (None: the YAML's, () a process per node);
     hosts: split the graph over these hosts (twokpi_bringup.hosts; the caller runs on
     the control host).
@@ -142,18 +143,14 @@ def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
                 sim_history.append((time.monotonic(), values))
 
     graph = Graph(mode=mode, log_dir=log_dir, overrides=overrides or {}, groups=groups,
-                  hosts=hosts)
+                  hosts=hosts, fifo=fifo_priority)
     context = rclpy.context.Context()
     rclpy.init(context=context)
     client = None
     try:
         started = time.monotonic()
         graph.start()
-        if fifo_priority:
-            set_fifo(graph.procs, fifo_priority)  # threads made later inherit it
         graph.wait_ready(context, timeout=timeout)
-        if fifo_priority:
-            set_fifo(graph.procs, fifo_priority)
         startup = time.monotonic() - started
         client = TimedSwingClient(context=context, settle_time=settle, progress=on_progress)
         executor = SingleThreadedExecutor(context=context)
@@ -236,22 +233,6 @@ def run_on_graph(mode: str, maneuver: str, hold_time: float, settle: float, *,
         context.try_shutdown()
     run.exit_codes = codes
     return run
-
-
-def set_fifo(procs: dict, priority: int) -> None:
-    """SCHED_FIFO at `priority` for every thread of the given processes."""
-    import os
-
-    for p in procs.values():
-        try:
-            tids = [int(t) for t in os.listdir(f"/proc/{p.pid}/task")]
-        except OSError:
-            continue
-        for tid in tids:
-            try:
-                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
-            except (PermissionError, ProcessLookupError) as err:
-                raise RuntimeError(f"SCHED_FIFO for {p.pid}: {err}") from err
 
 
 class _Discard(list):

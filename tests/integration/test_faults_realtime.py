@@ -2,7 +2,8 @@
 hold upright, on `twokpi-graph --mode realtime --respawn` (separate processes).
 
 Judged from ground truth (/ground_truth/joint_states): in the FAULT_WINDOW after the
-fault no arm joint exceeds HELD_SPEED and the arm moves less than MAX_DISPLACEMENT; the
+fault (or up to the pendulum controller's damping of the fallen pendulum, if that comes
+first) no arm joint exceeds HELD_SPEED and the arm moves less than MAX_DISPLACEMENT; the
 simulator keeps running; the fault is on /diagnostics within REPORTED_WITHIN of sim time
 (the drive's fault for the joint controller, the joint controller's stop for the nodes
 upstream of it; the planner is not in the loop during a hold: nothing to report, the
@@ -27,9 +28,28 @@ import pytest
 import rclpy
 from faultrun import Run
 from procs import child_pid
+from twokpi.core.model import load_robot_model
+from twokpi.core.safety import DAMPING
 from twokpi.nodes.convert import NS, stamp_to_ns
+from twokpi.nodes.realtime import check_fifo
+from twokpi_bringup.graph import REALTIME_PRIORITY
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.realtime]
+
+def _fifo_refused() -> str:
+    try:
+        check_fifo(REALTIME_PRIORITY)
+    except PermissionError as err:
+        return str(err)
+    return ""
+
+
+pytestmark = [
+    pytest.mark.ros, pytest.mark.slow, pytest.mark.realtime,
+    # A real-time control loop runs at real-time priority (twokpi-graph's realtime
+    # default); without it a busy machine delays the chain past its deadlines.
+    pytest.mark.skipif(bool(_fifo_refused()), reason=f"the realtime graph's chain needs "
+                       f"SCHED_FIFO: {_fifo_refused()} (CI runs as root)"),
+]
 
 GRAPH = Path(sys.executable).parent / "twokpi-graph"
 EXECUTABLES = {"joint_controller": "twokpi-joint-controller",
@@ -42,11 +62,13 @@ REPORTED_WITHIN = 50_000_000  # sim ns from the fault to its report
 STOP_TIME = 1.0             # wall s the joint controller is frozen before SIGCONT
 HOLD = 6.0                  # s upright planned: the fault and its window fall inside
 FAULT_AFTER = 1.0           # s into the hold
-#: Tries of the set-up manoeuvres (a swing-up, a hold upright before the fault): a
-#: loaded machine can make a live graph miss its deadlines, stop the arm and abort the
-#: manoeuvre before any fault is made; the graph then recovers (/reset, idle_down) and
-#: the manoeuvre is tried again. The faults themselves are judged on the first try.
+#: Tries of the set-up manoeuvres (a swing-up, a hold upright before the fault): should
+#: a live graph still miss its deadlines (another real-time load on the machine), stop
+#: the arm and abort the manoeuvre before any fault is made, the graph recovers
+#: (/reset, idle_down) and the manoeuvre is tried again; the tries are printed. The
+#: faults themselves are judged on the first try.
 ATTEMPTS = 3
+MODEL = load_robot_model()
 
 
 def _child_pid(graph: subprocess.Popen, node: str) -> int:
@@ -127,12 +149,20 @@ class Scenario(Run):
                         what="the fault window (the simulator runs on)")
         if sig == signal.SIGSTOP and self.node != "joint_controller":
             os.kill(pid, signal.SIGCONT)
-        out["speed"], _ = self.probe.peaks(t, t + FAULT_WINDOW)
-        out["displacement"] = self.probe.displacement(t, t + FAULT_WINDOW)
+        # Judged up to the recovery: once a live (or respawned) pendulum controller damps
+        # the fallen pendulum, the arm moves on purpose (docs/faults.md).
+        end = min([m_t for m_t, mode in self.probe.modes if mode == DAMPING and m_t > t]
+                  + [t + FAULT_WINDOW])
+        out["window_s"] = (end - t) / NS
+        out["speed"], _ = self.probe.peaks(t, end)
+        out["displacement"] = self.probe.displacement(t, end)
+        out["speed_whole_window"], _ = self.probe.peaks(t, t + FAULT_WINDOW)
         out["report"] = self._reported_at(t)
         print(f"{self.node} {signal.Signals(sig).name}: peak |q̇| {out['speed'].round(3)} "
-              f"rad/s, moved {out['displacement'].round(3)} rad, reported "
-              f"{None if out['report'] is None else (out['report'] - t) / 1e6} ms after")
+              f"rad/s, moved {out['displacement'].round(3)} rad over {out['window_s']:.2f} s "
+              f"(peak over 4 s {out['speed_whole_window'].round(2)}), "
+              f"reported {None if out['report'] is None else (out['report'] - t) / 1e6} "
+              "ms after")
         self.faults[signal.Signals(sig).name] = out
         return out
 
@@ -231,6 +261,8 @@ def test_the_arm_stays_held_within_the_limits_after_every_fault(scenario):
     for name, out in scenario.faults.items():
         assert out["speed"].max() < HELD_SPEED, (scenario.node, name, out)
         assert out["displacement"].max() < MAX_DISPLACEMENT, (scenario.node, name, out)
+        # the recovery's damping, if it began in the window, within the joints' limits
+        assert (out["speed_whole_window"] < MODEL.velocity_limit).all(), (scenario.node, out)
 
 
 def test_the_fault_is_reported_within_50_ms(scenario):

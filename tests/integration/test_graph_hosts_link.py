@@ -84,11 +84,14 @@ def _read(bag, topic):
                                                   topics=[topic])]
 
 
-def _fault_instant(bag, since_ns: int) -> int:
-    """The last command before the first gap over 0.2 s in the joint controller's
-    /joint_efforts from `since_ns` on: the instant the link took the commands away."""
-    stamps = sorted(stamp_to_ns(m.header.stamp) for m in _read(bag, "/joint_efforts"))
-    return next(a for a, b in zip(stamps, stamps[1:]) if a >= since_ns and b - a > NS // 5)
+def _trip(bag, since_ns: int) -> tuple[int, int]:
+    """(the newest command the drive had, the drive's trip) of its first fault from
+    `since_ns` on, from the simulator's /diagnostics: the commands that stopped coming
+    were sent before the link went down and delivered after it came back, so the
+    drive's own record is what says when it last heard its controller."""
+    return min((int(v["drive_last_command_ns"]), int(v["drive_fault_at_ns"]))
+               for v in _statuses(bag, "sim")
+               if int(v.get("drive_fault_at_ns") or -1) >= since_ns)
 
 
 @pytest.mark.realtime
@@ -103,9 +106,10 @@ def test_the_scenario_ran_to_its_end(run):
 @pytest.mark.realtime
 def test_with_the_link_down_the_drive_brakes_the_arm_on_its_own(run):
     result, bag, _, _ = run
-    assert result["swing_up"].get("success") and not result.get("hold", {}).get(
-        "refused", True), f"the link never went down during a hold: {result}"
-    t_fault = _fault_instant(bag, result["link_down_sim_ns"] - NS)
+    held = result["swing_up"].get("success") and "hold" in result
+    assert held and not result["hold"].get("refused"), \
+        f"the link never went down during a hold: {result}"
+    t_fault, _ = _trip(bag, result["link_down_sim_ns"])
     truth = [(stamp_to_ns(m.header.stamp), np.asarray(m.position[:N_ARM]),
               np.abs(np.asarray(m.velocity[:N_ARM])))
              for m in _read(bag, "/ground_truth/joint_states")]
@@ -127,11 +131,11 @@ def test_with_the_link_down_the_drive_brakes_the_arm_on_its_own(run):
 @pytest.mark.realtime
 def test_the_drive_fault_is_reported_within_50_ms_of_the_last_command(run):
     result, bag, _, _ = run
-    t_fault = _fault_instant(bag, result["link_down_sim_ns"] - NS)
-    tripped = sorted({int(v["drive_fault_at_ns"]) for v in _statuses(bag, "sim")
-                      if v.get("drive_fault_at_ns", "0") not in ("", "0", "-1")})
-    print(f"drive faults at {tripped} (last command {t_fault})")
-    assert any(t_fault < t <= t_fault + NS // 20 for t in tripped), (t_fault, tripped)
+    last_command, tripped = _trip(bag, result["link_down_sim_ns"])
+    print(f"drive fault at {tripped} ns, last command {last_command} ns, link down at "
+          f"{result['link_down_sim_ns']} ns or later")
+    assert last_command >= result["link_down_sim_ns"] - NS // 2  # not an earlier trip's
+    assert 0 < tripped - last_command <= NS // 20
 
 
 def _statuses(bag, name):

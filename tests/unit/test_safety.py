@@ -21,6 +21,7 @@ from twokpi.core.safety import (
     SETTLE_TIME,
     SETTLED_POSITION,
     SETTLING,
+    START_AMPLITUDE,
     CountFallback,
     ManeuverSupervisor,
     SafeStop,
@@ -152,6 +153,18 @@ def test_supervisor_aborts_damps_settles_and_returns_to_normal():
     assert _step(sup, t=2.6 + SETTLE_TIME, amplitude=0.001,
                  position_error=0.5 * SETTLED_POSITION)
     assert sup.mode == "normal" and sup.reason == ""
+
+
+def test_a_supervisor_that_starts_on_a_wide_swing_damps_it_first():
+    """A controller started again after the pendulum fell must not run the hanging-rest
+    law on a swing it cannot recover (it drove the arm to 77 rad/s)."""
+    sup = ManeuverSupervisor(abort_angle=0.35)
+    assert _step(sup, amplitude=1.01 * START_AMPLITUDE, s_speed=1.0) and sup.mode == ABORTED
+    assert "started with the pendulum swinging 58° from hanging" in sup.reason
+    assert _step(sup, amplitude=3.0) and sup.mode == DAMPING
+    calm = ManeuverSupervisor(abort_angle=0.35)
+    assert not _step(calm, amplitude=0.99 * START_AMPLITUDE) and calm.mode == "normal"
+    assert not _step(calm, amplitude=3.0) and calm.mode == "normal"  # only the first instant
 
 
 def test_supervisor_aborts_a_manoeuvre_whose_measurements_were_interrupted():

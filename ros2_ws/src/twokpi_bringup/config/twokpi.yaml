@@ -28,13 +28,13 @@ sim:
     mass_scale: 1.0              # manipulator masses in the simulator only (robustness)
     joint_friction: 0.0          # N·m·s/rad, viscous friction on the actuated joints
     # The drive's watchdog (sim s): a newest effort command older than this at a
-    # measurement trips the drive (torque off, brakes on, latched until /reset). Eight
-    # control periods: at 36 ms (three) a live realtime graph on a quiet 2-core VM
-    # tripped its own drive in a 60 s hold (one 40 ms gap between commands, hypervisor
-    # steal 0.16 cores; docs/faults.md). A dead joint controller is then caught 96-100 ms
-    # after its last command, with the last torque applied that long (about 0.3 rad/s
-    # gained at the most). A simulator held up itself is not counted (core/drive.py).
-    command_timeout: 0.096
+    # measurement trips the drive (torque off, brakes on, latched until /reset). Three
+    # control periods: a dead joint controller is caught within 36 ms of its last
+    # command. A live realtime graph meets it with its chain under SCHED_FIFO (the
+    # realtime default of twokpi-graph); at normal priority a busy machine can delay a
+    # command that long and the drive brakes (docs/faults.md). A simulator held up
+    # itself is not counted (core/drive.py).
+    command_timeout: 0.036
     # Holding brakes (core/drive.HoldingBrake): max torque per arm joint, below the
     # motors' limits (30/40/25 N·m) and far above the torques that hold the arm and
     # the swinging pendulum (under 10 N·m); pad stiffness and damping, stable with the

@@ -9,7 +9,9 @@ subscriptions seen on both ends, the /plan service available): no fixed sleep. C
 (or SIGTERM) is forwarded to every node; the script then waits for them to exit
 (the recorder closes its bag). If a node dies, the others keep running, the death is
 reported, and with --respawn the node is started again (twokpi_bringup/supervise.py).
-With --view, twokpi-view serves the graph to Foxglove as one more node. The launch file
+With --view, twokpi-view serves the graph to Foxglove as one more node. In realtime
+mode (or with --fifo N) the control chain (REALTIME_CHAIN) runs under SCHED_FIFO once
+built (nodes/realtime.py), as a real robot's control loop would. The launch file
 (twokpi_bringup/launch/twokpi.launch.py) starts the same nodes with `Graph.command`.
 """
 
@@ -27,6 +29,7 @@ from pathlib import Path
 
 from twokpi.nodes.param_schema import SHARED
 from twokpi.nodes.qos import STREAM
+from twokpi.nodes.realtime import FIFO_ENV, check_fifo, fifo_priority
 from twokpi.nodes.runner import IN_GRAPH
 from twokpi.rosenv import apply_ros_defaults
 from twokpi.view import DEFAULT_HOST, DEFAULT_PORT, tcp_port
@@ -44,6 +47,12 @@ NODES = (
     ("twokpi-joint-controller", "joint_controller"),
     ("twokpi-planner", "planner"),
 )
+#: The nodes on the path from a measurement to its torque: those --fifo makes real-time.
+#: The planner (30 ms of planning per request) and the recorder, view and probes stay
+#: at normal priority, so that they never hold a core the chain needs.
+REALTIME_CHAIN = ("sim", "derivator", "pendulum_controller", "joint_controller")
+#: Their priority in realtime mode unless --fifo says otherwise.
+REALTIME_PRIORITY = 10
 RECORDER = ("twokpi-record", "recorder")
 VIEW = ("twokpi-view", "view")
 
@@ -95,6 +104,8 @@ class Graph:
     #: With hosts (hosts.py), each node runs on the host `placement` names.
     hosts: netns.Hosts | None = None
     placement: dict[str, str] = field(default_factory=lambda: dict(netns.PLACEMENT))
+    #: SCHED_FIFO priority of the REALTIME_CHAIN's processes (0: normal scheduling).
+    fifo: int = 0
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
 
     def __post_init__(self):
@@ -199,9 +210,7 @@ class Graph:
             cmd = self.command(executable, name)
         else:
             cmd = self.container_command(group)
-        env = dict(os.environ if self.env is None else self.env)
-        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        env[IN_GRAPH] = "1"  # the domain is checked here, not again by every node
+        env = self.environment(group)
         if self.hosts:  # one host per group (processes() checks it)
             cmd = self.hosts.prefix(self.placement[group[0]]) + cmd
             env = self.hosts.env(self.placement[group[0]], env)
@@ -212,6 +221,17 @@ class Graph:
             start_new_session=True, preexec_fn=_die_with_parent)
         if out:
             out.close()
+
+    def environment(self, group: tuple[str, ...]) -> dict[str, str]:
+        """The environment of the process running `group`."""
+        env = dict(os.environ if self.env is None else self.env)
+        env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        env[IN_GRAPH] = "1"  # the domain is checked here, not again by every node
+        if self.fifo and set(group) & set(REALTIME_CHAIN):
+            env[FIFO_ENV] = str(self.fifo)
+        else:
+            env.pop(FIFO_ENV, None)
+        return env
 
     def dead(self) -> dict[str, int]:
         return {name: p.returncode for name, p in self.procs.items() if p.poll() is not None}
@@ -357,6 +377,12 @@ def parse_args(argv):
     parser.add_argument("--respawn", action="store_true",
                         help="start a node again when its process dies (the recorder "
                              "excepted); without it a dead node is only reported")
+    parser.add_argument("--fifo", type=fifo_arg, default=None, metavar="PRIORITY",
+                        help="run the control chain (simulator, derivator, both controllers) "
+                             "under SCHED_FIFO at this priority once started (1-98, 0 for "
+                             "normal scheduling; needs root or CAP_SYS_NICE). Default: "
+                             f"{REALTIME_PRIORITY} with --mode realtime where allowed (else "
+                             "a warning), 0 in lockstep")
     parser.add_argument("--hosts", action="store_true",
                         help="split the graph over two 'hosts' made as network namespaces "
                              "(simulator and derivator on 'robot', the rest on 'control'), "
@@ -365,6 +391,13 @@ def parse_args(argv):
                         help="with --hosts: where the recorder runs (default control)")
     parser.add_argument("--in-hosts", metavar="RUN_ID", help=argparse.SUPPRESS)
     return parser.parse_args(argv)
+
+
+def fifo_arg(text: str) -> int:
+    try:
+        return fifo_priority(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 #: NODE of --set for every node of NODES.
@@ -427,6 +460,26 @@ def overrides_from(items: list[str]) -> dict[str, list[str]]:
     return out
 
 
+def chain_priority(asked: int | None, mode: str) -> int:
+    """The control chain's SCHED_FIFO priority: `asked` (--fifo) if given, checked
+    (PermissionError when refused); else REALTIME_PRIORITY in realtime mode where the
+    system allows it, with a warning where it does not, as ros2_control does."""
+    if asked is not None:
+        if asked:
+            check_fifo(asked)
+        return asked
+    if mode != "realtime":
+        return 0
+    try:
+        check_fifo(REALTIME_PRIORITY)
+    except PermissionError as err:
+        print(f"twokpi-graph: warning: {err}; the control chain runs at normal priority "
+              "and may miss its deadlines on a busy machine (the drive then brakes). "
+              "--fifo 0 silences this.", file=sys.stderr)
+        return 0
+    return REALTIME_PRIORITY
+
+
 def graph_from(args) -> Graph:
     """The Graph of a twokpi-graph command line; ValueError for a malformed --set."""
     groups = () if args.no_groups else (
@@ -446,6 +499,7 @@ def main(argv=None) -> int:
     try:
         graph = graph_from(args)
         graph.processes()  # a bad process_groups in the YAML is a user mistake too
+        graph.fifo = chain_priority(args.fifo, args.mode)
     except (ValueError, OSError) as err:
         print(f"twokpi-graph: {err}", file=sys.stderr)
         return 2

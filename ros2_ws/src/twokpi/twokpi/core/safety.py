@@ -151,6 +151,11 @@ RELAPSE_AMPLITUDE = 3.0 * HANDOVER_AMPLITUDE
 SETTLED_POSITION = 0.01
 SETTLED_AMPLITUDE = math.radians(1.0)
 SETTLE_TIME = 1.0
+#: Swing amplitude (rad) beyond which a controller that starts (a respawned one, after
+#: the pendulum fell while it was dead) damps the swing first instead of running the
+#: §5.2 law on the hanging rest: that law recovers 1 rad swings and diverges from 1.5
+#: rad, driving the arm away.
+START_AMPLITUDE = 1.0
 
 
 class ManeuverSupervisor:
@@ -165,6 +170,7 @@ class ManeuverSupervisor:
                              for SETTLE_TIME
         settling → damping   the amplitude grows back past RELAPSE_AMPLITUDE
         any      → aborted   emergency stop, or the drive faulted (its brakes hold the arm)
+        start    → aborted   on the first instant, a swing beyond START_AMPLITUDE
     In "aborted" the arm is sent to rest, in "damping" the swing is damped, in "settling"
     and "normal" the §5.2 law runs (on the hanging rest reference after an abort).
     """
@@ -176,6 +182,7 @@ class ManeuverSupervisor:
         self.mode = "normal"
         self.reason = ""
         self.settled_since: float | None = None
+        self.started = False  # a first instant was judged
 
     def step(self, *, t: float, emergency_stop: bool, angle_error: float, amplitude: float,
              position_error: float, s_speed: float, upright: bool = False,
@@ -196,6 +203,10 @@ class ManeuverSupervisor:
             if self.mode != ABORTED:
                 self.reason = "emergency stop" if emergency_stop else "drive fault"
             self.mode = ABORTED
+        elif not self.started and amplitude > START_AMPLITUDE:
+            self.mode = ABORTED
+            self.reason = (f"started with the pendulum swinging {math.degrees(amplitude):.0f}° "
+                           "from hanging: damping it first")
         elif self.mode == "normal" and input_lost:
             self.mode = ABORTED
             self.reason = input_lost
@@ -219,6 +230,7 @@ class ManeuverSupervisor:
                 self.reason = ""
         if self.mode != SETTLING:
             self.settled_since = None
+        self.started = True
         return self.mode != before
 
     @property

@@ -136,9 +136,9 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
     /clock and /encoders of one instant together, the recorder finishes the message it
     is writing). Once the nodes are built, what start-up allocated is frozen out of the
     garbage collector (realtime.freeze_startup), so no collection walks it between two
-    messages.
+    messages, and with TWOKPI_FIFO_PRIORITY the process goes real-time (realtime.set_fifo).
     """
-    from twokpi.nodes.realtime import freeze_startup
+    from twokpi.nodes.realtime import FIFO_ENV, fifo_priority, freeze_startup, set_fifo
 
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -147,6 +147,10 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
     rclpy.init(args=rclpy_args, context=context, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Node] = []
     try:
+        try:
+            priority = fifo_priority(os.environ.get(FIFO_ENV))
+        except ValueError as err:
+            raise ConfigError(f"{FIFO_ENV}: {err}") from None
         name = node_name_of(rclpy_args, _script_node) if len(makers) == 1 else ""
         if name and not os.environ.get(IN_GRAPH) and present(context, [name]):
             domain = os.environ.get("ROS_DOMAIN_ID", "0")
@@ -160,6 +164,11 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
         for node in nodes:
             executor.add_node(node)
         freeze_startup()
+        if priority:
+            try:
+                set_fifo(priority)
+            except PermissionError as err:
+                raise ConfigError(f"{FIFO_ENV}={priority}: {err}") from None
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
     except ConfigError as err:
