@@ -113,7 +113,6 @@ class JointControllerNode(Node):
             self, "/reference", lambda m, now: check_reference(m, self.model, now))
         self.pub = self.create_publisher(JointState, "/joint_efforts", STREAM)
         self.out = JointStateOut(self.actuated, frame_id=self.get_name())
-        self.out = JointStateOut(self.actuated, frame_id=self.get_name())
         self.pub_stop = self.create_publisher(Bool, "/emergency_stop/active", LATCHED)
         self.pub_stop.publish(Bool(data=False))
         inputs = [
