@@ -134,10 +134,26 @@ def cpu_seconds(pid: int) -> float | None:
 
 
 def machine_cpu() -> tuple[float, float]:
-    """(busy, steal) CPU seconds of the whole machine so far, all cores (/proc/stat)."""
-    fields = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
-    user, nice, system, idle, iowait, irq, softirq, steal = (fields + [0] * 8)[:8]
-    return (user + nice + system + irq + softirq) / CLOCK_TICKS, steal / CLOCK_TICKS
+    """(busy, steal) CPU seconds of the whole machine so far, all cores.
+
+    Busy is the sum over every process of its own and its reaped children's CPU time
+    (/proc/<pid>/stat), which the kernel scales to the scheduler's exact run time. The
+    per-core counters of /proc/stat are sampled at each tick instead, and with HZ = 250
+    the tick has the graph's 4 ms period: the samples alias with the nodes' wake-ups
+    and read the graph's work as anything from none to twice what it is (seen: "other
+    work" 0 to 1 core with nothing else running; 0.14 cores busy under a graph using
+    0.49). Steal still comes from /proc/stat (the hypervisor's clock, per tick)."""
+    busy = 0
+    for entry in os.scandir("/proc"):
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = Path(entry.path, "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:  # ended meanwhile: its parent's reaped-children time has it
+            continue
+        busy += sum(int(x) for x in fields[11:15])  # utime, stime, cutime, cstime
+    steal = int(Path("/proc/stat").read_text().split("\n", 1)[0].split()[8])
+    return busy / CLOCK_TICKS, steal / CLOCK_TICKS
 
 
 def machine_load(before: tuple, after: tuple, wall: float, ours: float) -> dict:
