@@ -12,7 +12,7 @@ import types
 from pathlib import Path
 
 import pytest
-from twokpi_bringup.graph import graph_from, parse_args
+from twokpi_bringup.graph import chain_priority, graph_from, parse_args
 
 LAUNCH_FILE = (Path(__file__).resolve().parents[2]
                / "ros2_ws/src/twokpi_bringup/launch/twokpi.launch.py")
@@ -49,23 +49,30 @@ def test_imports_without_launch():
 
 
 @pytest.mark.parametrize("values, cli", [
-    ({"mode": "lockstep", "record": "", "view": "false"}, []),
-    ({"mode": "realtime", "record": "run1", "view": "true"},
+    ({"mode": "lockstep", "record": "", "view": "false", "fifo": ""}, []),
+    ({"mode": "realtime", "record": "run1", "view": "true", "fifo": ""},
      ["--mode", "realtime", "--record", "run1", "--view"]),
+    ({"mode": "realtime", "record": "", "view": "false", "fifo": "0"},
+     ["--mode", "realtime", "--fifo", "0"]),
 ])
 def test_nodes_and_arguments_equal_twokpi_graphs(launch_stub, values, cli):
     module = runpy.run_path(str(LAUNCH_FILE))
     description = module["generate_launch_description"]()
     actions = description.args[0]
     declared = {a.args[0]: a.kwargs["default_value"] for a in actions[:-1]}
-    assert declared == {"mode": "lockstep", "record": "", "view": "false"}
+    assert declared == {"mode": "lockstep", "record": "", "view": "false", "fifo": ""}
     nodes = actions[-1].kwargs["function"](values)
     launched = [(n.kwargs["package"], n.kwargs["executable"], n.kwargs["arguments"])
                 for n in nodes]
     # twokpi-graph given the launch's one documented override (see the launch file).
-    graph = graph_from(parse_args([*cli, "--set", "sim:start_paused:=false"]))
+    args = parse_args([*cli, "--set", "sim:start_paused:=false"])
+    graph = graph_from(args)
+    graph.fifo = chain_priority(args.fifo, args.mode)  # as twokpi-graph's main
     assert launched == [("twokpi", exe, graph.command(exe, node)[1:])
                         for exe, node in graph.nodes()]
+    # the chain's priority, as twokpi-graph gives it to each process
+    assert [n.kwargs["additional_env"] for n in nodes] == [
+        graph.priority_env((node,)) for _, node in graph.nodes()]
     assert [exe for _, exe, _ in launched][:5] == [
         "twokpi-sim", "twokpi-derivator", "twokpi-pendulum-controller",
         "twokpi-joint-controller", "twokpi-planner"]

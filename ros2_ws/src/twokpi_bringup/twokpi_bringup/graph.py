@@ -227,11 +227,15 @@ class Graph:
         env = dict(os.environ if self.env is None else self.env)
         env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         env[IN_GRAPH] = "1"  # the domain is checked here, not again by every node
-        if self.fifo and set(group) & set(REALTIME_CHAIN):
-            env[FIFO_ENV] = str(self.fifo)
-        else:
-            env.pop(FIFO_ENV, None)
+        env.pop(FIFO_ENV, None)
+        env.update(self.priority_env(group))
         return env
+
+    def priority_env(self, group: tuple[str, ...]) -> dict[str, str]:
+        """What the process running `group` is told of real-time priority."""
+        if self.fifo and set(group) & set(REALTIME_CHAIN):
+            return {FIFO_ENV: str(self.fifo)}
+        return {}
 
     def dead(self) -> dict[str, int]:
         return {name: p.returncode for name, p in self.procs.items() if p.poll() is not None}
