@@ -2,8 +2,9 @@
 hold upright, on `twokpi-graph --mode realtime --respawn` (separate processes).
 
 Judged from ground truth (/ground_truth/joint_states): in the FAULT_WINDOW after the
-fault (or up to the pendulum controller's damping of the fallen pendulum, if that comes
-first) no arm joint exceeds HELD_SPEED and the arm moves less than MAX_DISPLACEMENT; the
+fault (or until the control chain is back in command of the arm, damping the fallen
+pendulum, if that comes first) no arm joint exceeds HELD_SPEED and the arm moves less
+than MAX_DISPLACEMENT; the
 simulator keeps running; the fault is on /diagnostics within REPORTED_WITHIN of sim time
 (the drive's fault for the joint controller, the joint controller's stop for the nodes
 upstream of it; the planner is not in the loop during a hold: nothing to report, the
@@ -29,7 +30,6 @@ import rclpy
 from faultrun import Run
 from procs import child_pid
 from twokpi.core.model import load_robot_model
-from twokpi.core.safety import DAMPING
 from twokpi.nodes.convert import NS, stamp_to_ns
 from twokpi.nodes.realtime import check_fifo
 from twokpi_bringup.graph import REALTIME_PRIORITY
@@ -149,10 +149,10 @@ class Scenario(Run):
                         what="the fault window (the simulator runs on)")
         if sig == signal.SIGSTOP and self.node != "joint_controller":
             os.kill(pid, signal.SIGCONT)
-        # Judged up to the recovery: once a live (or respawned) pendulum controller damps
-        # the fallen pendulum, the arm moves on purpose (docs/faults.md).
-        end = min([m_t for m_t, mode in self.probe.modes if mode == DAMPING and m_t > t]
-                  + [t + FAULT_WINDOW])
+        # Judged up to the recovery: once the control chain is back (the joint controller
+        # follows set-points again, those of a pendulum controller damping the fallen
+        # pendulum), the arm moves on purpose (docs/faults.md).
+        end = min(self._chain_back(t), t + FAULT_WINDOW)
         out["window_s"] = (end - t) / NS
         out["speed"], _ = self.probe.peaks(t, end)
         out["displacement"] = self.probe.displacement(t, end)
@@ -165,6 +165,19 @@ class Scenario(Run):
               "ms after")
         self.faults[signal.Signals(sig).name] = out
         return out
+
+    def _chain_back(self, t: int) -> int:
+        """Sim time at which the joint controller, stopped by the fault at `t`, follows
+        set-points again (from its /diagnostics; far future if it has not)."""
+        stopped = False
+        for status in sorted(self.probe.statuses, key=lambda st: st.stamp_ns):
+            if status.name != "joint_controller" or status.stamp_ns <= t:
+                continue
+            following = status.values.get("following") == "True"
+            if stopped and following:
+                return status.stamp_ns
+            stopped = stopped or not following
+        return 1 << 62
 
     def _newest_effort(self) -> int:
         return max((t for t, _ in self.probe.efforts), default=-1)
