@@ -138,7 +138,8 @@ class Scenario(Run):
         pid = _child_pid(self.graph, self.node)
         last_cmd = self._newest_effort()
         os.kill(pid, sig)
-        # Both are before the true fault (the probe's /clock may trail the simulator)
+        # Both are before the true fault (the probe's /clock may trail the simulator);
+        # the node's last output, known after the window, is a closer bound
         t = max(self.probe.now_ns, last_cmd)
         out = {"t": t, "pid": pid}
         if sig == signal.SIGSTOP and self.node == "joint_controller":
@@ -147,6 +148,9 @@ class Scenario(Run):
             os.kill(pid, signal.SIGCONT)
         self.spin_until(lambda: self.probe.now_ns >= t + FAULT_WINDOW, timeout=60.0,
                         what="the fault window (the simulator runs on)")
+        t = out["t"] = max(t, self._last_output(t))
+        self.spin_until(lambda: self.probe.now_ns >= t + FAULT_WINDOW, timeout=60.0,
+                        what="the rest of the fault window")
         if sig == signal.SIGSTOP and self.node != "joint_controller":
             os.kill(pid, signal.SIGCONT)
         # Judged up to the recovery: once the control chain is back (the joint controller
@@ -165,6 +169,20 @@ class Scenario(Run):
               "ms after")
         self.faults[signal.Signals(sig).name] = out
         return out
+
+    def _last_output(self, t: int) -> int:
+        """Stamp of the node's last output before its silence (-1: not known): also a
+        time before the fault, and closer to it than `t` when the probe, at normal
+        priority, heard the graph late."""
+        stamps = {"derivator": self.probe.joint_state_stamps,
+                  "joint_controller": [s for s, _ in self.probe.efforts],
+                  "pendulum_controller": [stamp_to_ns(m.header.stamp)
+                                          for m in self.probe.states]}.get(self.node, [])
+        stamps = sorted(s for s in set(stamps) if s >= t - REPORTED_WITHIN)
+        for a, b in zip(stamps, stamps[1:]):
+            if b - a > REPORTED_WITHIN:
+                return a
+        return -1
 
     def _chain_back(self, t: int) -> int:
         """Sim time at which the joint controller, stopped by the fault at `t`, follows

@@ -115,8 +115,8 @@ class FaultProbe(Node):
     def peaks(self, since_ns: int, until_ns: int) -> tuple[np.ndarray, np.ndarray]:
         """Max |q̇| (true) and max |τ| (sent) of each arm joint in [since, until]."""
         speed = np.max([v for t, v in self.truth if since_ns <= t <= until_ns], axis=0)
-        torque = np.max([np.abs(e) for t, e in self.efforts if since_ns <= t <= until_ns],
-                        axis=0)
+        sent = [np.abs(e) for t, e in self.efforts if since_ns <= t <= until_ns]
+        torque = np.max(sent, axis=0) if sent else np.zeros(N_ARM)  # none: a dead controller
         return speed, torque
 
     def displacement(self, since_ns: int, until_ns: int) -> np.ndarray:
