@@ -12,7 +12,7 @@ import types
 from pathlib import Path
 
 import pytest
-from twokpi_bringup.graph import chain_priority, graph_from, parse_args
+from twokpi_bringup.graph import graph_from, parse_args
 
 LAUNCH_FILE = (Path(__file__).resolve().parents[2]
                / "ros2_ws/src/twokpi_bringup/launch/twokpi.launch.py")
@@ -65,9 +65,7 @@ def test_nodes_and_arguments_equal_twokpi_graphs(launch_stub, values, cli):
     launched = [(n.kwargs["package"], n.kwargs["executable"], n.kwargs["arguments"])
                 for n in nodes]
     # twokpi-graph given the launch's one documented override (see the launch file).
-    args = parse_args([*cli, "--set", "sim:start_paused:=false"])
-    graph = graph_from(args)
-    graph.fifo = chain_priority(args.fifo, args.mode)  # as twokpi-graph's main
+    graph = graph_from(parse_args([*cli, "--set", "sim:start_paused:=false"]))
     assert launched == [("twokpi", exe, graph.command(exe, node)[1:])
                         for exe, node in graph.nodes()]
     # the chain's priority, as twokpi-graph gives it to each process

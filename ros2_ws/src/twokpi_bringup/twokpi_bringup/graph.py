@@ -485,13 +485,15 @@ def chain_priority(asked: int | None, mode: str) -> int:
 
 
 def graph_from(args) -> Graph:
-    """The Graph of a twokpi-graph command line; ValueError for a malformed --set."""
+    """The Graph of a twokpi-graph command line; ValueError for a malformed --set,
+    PermissionError for a --fifo the system refuses."""
     groups = () if args.no_groups else (
         None if args.group is None else parse_groups(args.group))
     return Graph(params=args.params_file or params_file(), mode=args.mode, record=args.record,
                  bag_dir=args.bag_dir, overrides=overrides_from(args.set), view_port=args.view,
                  groups=groups, hosts=netns.attach(args.in_hosts) if args.in_hosts else None,
-                 placement={**netns.PLACEMENT, "recorder": args.recorder_host})
+                 placement={**netns.PLACEMENT, "recorder": args.recorder_host},
+                 fifo=chain_priority(args.fifo, args.mode))
 
 
 def main(argv=None) -> int:
@@ -503,7 +505,6 @@ def main(argv=None) -> int:
     try:
         graph = graph_from(args)
         graph.processes()  # a bad process_groups in the YAML is a user mistake too
-        graph.fifo = chain_priority(args.fifo, args.mode)
     except (ValueError, OSError) as err:
         print(f"twokpi-graph: {err}", file=sys.stderr)
         return 2
