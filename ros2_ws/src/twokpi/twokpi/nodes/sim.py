@@ -170,7 +170,8 @@ class SimNode(Node):
             "commands_rejected": self.guard.rejected_total,
             "lockstep_timeouts": self.lockstep_timeouts,
             "drive_fault": self.drive.fault, "drive_fault_at_ns": self.drive.fault_ns,
-            "drive_last_command_ns": self.drive.last_command_ns,
+            "drive_last_command_ns": -1 if self.drive.last_command_ns is None
+            else self.drive.last_command_ns,  # -1 like drive_fault_at_ns: none yet
             "realtime_instants_dropped": self._pacing.deadlines.dropped if self._pacing else 0,
             "timing": json.dumps(self._timing_summary())}, (self.guard,))
         self.t_ns = 0
