@@ -152,8 +152,12 @@ class View(Node):
         # /clock last: every message of the batch arrived before its newest sample.
         if CLOCK_TOPIC in self._takers:
             self._takers[CLOCK_TOPIC].take(samples)
+        # Before the first /clock of a graph on sim time, its time is 0, as a node clock
+        # under use_sim_time reads (the recorder's log times too); wall time only for a
+        # graph without /clock (a replay with --no-clock).
+        fallback = 0 if self._inner.count_publishers(CLOCK_TOPIC) else time.time_ns()
         forwarded = 0
-        for log_time, sample in self._arrival.stamp(samples, time.time_ns()):
+        for log_time, sample in self._arrival.stamp(samples, fallback):
             self._latched.keep(sample.topic, log_time, sample.data)
             if self._demand.watched(sample.topic):
                 self._channels[sample.topic].log(sample.data, log_time=log_time)
