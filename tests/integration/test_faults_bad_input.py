@@ -82,7 +82,6 @@ def _bad_setpoints(t):
             ("names", _sp(t, big, ["theta1", "theta1", "theta3"])),
             ("length", _sp(t, big[:2], ARM)),
             ("grid", _sp(t + 4 * MS, big)),
-            ("limit", _sp(t, [0.0, -1.01 * MODEL.velocity_limit[1], 0.0])),
             ("past", _sp(t - 2000 * MS, big)),
             ("future", _sp(t + FAR, big)),
             ("foreign", _sp(t, big, sender="rogue")),

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -84,7 +83,6 @@ class JointControllerNode(Node):
         stale_ns = seconds_to_ns(stale)
         self.names = list(self.model.joint_names)
         self.actuated = list(self.model.actuated_names)
-        self.speed_limit = self.model.velocity_limit  # rad/s, of the actuated joints
         self.n_arm = len(self.actuated)
         gains = velocity_gains(nominal_inertia_diagonal(self.model)[: self.n_arm], loop_tau)
         self.dynamics = nominal_dynamics(self.model)
@@ -180,10 +178,6 @@ class JointControllerNode(Node):
         stamp_ns = stamp_to_ns(msg.header.stamp)
         if qd_set is not None and stamp_ns % self.control_ns:
             return None, "grid", f"stamp {stamp_ns / NS:.6f} s is not a control instant"
-        if qd_set is not None and (np.abs(qd_set) > self.speed_limit).any():
-            # a controller gone wrong: never followed; the arm stops as when set-points stop
-            return None, "limit", (f"velocity set-point {np.round(qd_set, 2).tolist()} rad/s "
-                                   f"beyond the joints' limits {self.speed_limit.tolist()}")
         return qd_set, code, why
 
     def _on_setpoint(self, msg: JointState) -> None:

@@ -21,7 +21,7 @@ the genuine stream goes on. It guards against mistakes, not attacks: without SRO
 security nothing stops a node from claiming another's name.
 
 Codes: names, length, nonfinite, future, past, resolution, direction, content, foreign;
-a node adds its own through its check or InputGuard.reject (grid, limit, order).
+a node adds its own through its check or InputGuard.reject (grid, order).
 """
 
 from __future__ import annotations
