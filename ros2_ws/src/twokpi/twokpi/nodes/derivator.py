@@ -3,7 +3,8 @@
 Runs on every measurement; the output carries the measurement's stamp, so downstream
 nodes know exactly which instant a joint state describes. /encoders is checked
 (nodes/validation.check_encoders, against the sim time of /clock) and taken from the
-simulator only; a measurement not after the previous one is rejected ("order").
+simulator only; a measurement not after the previous one is rejected ("order"). Both
+streams travel as CDR bytes read and written in place (nodes/streams.py).
 """
 
 from __future__ import annotations
@@ -14,12 +15,13 @@ from twokpi_interfaces.msg import EncoderState
 
 from twokpi.core.derivator import Derivator
 from twokpi.core.model import load_robot_model
-from twokpi.nodes.convert import NS, JointStateOut, stamp_to_ns
+from twokpi.nodes.convert import NS
 from twokpi.nodes.health import Health
 from twokpi.nodes.param_schema import DERIVATOR
 from twokpi.nodes.params import declare
 from twokpi.nodes.qos import STREAM
 from twokpi.nodes.runner import parse_node_args, spin_node
+from twokpi.nodes.streams import RawInput, encoder_arrays, encoder_wire, joint_wire
 from twokpi.nodes.validation import InputGuard, check_encoders
 
 
@@ -34,17 +36,19 @@ class DerivatorNode(Node):
         self.guard = InputGuard(
             self, "/encoders",
             lambda m, now: check_encoders(m, self.names, model.encoder_resolution, now))
+        self.input = RawInput(self.guard, EncoderState, encoder_arrays(encoder_wire(model)))
         self.pub = self.create_publisher(JointState, "/joint_states", STREAM)
-        self.out = JointStateOut(self.names, frame_id=self.get_name())
-        sub = self.create_subscription(EncoderState, "/encoders", self._on_encoders, STREAM)
+        self.out = joint_wire("/joint_states", model)
+        sub = self.create_subscription(EncoderState, "/encoders", self._on_encoders, STREAM,
+                                       raw=True)
         self.health = Health(self, [sub], lambda: {"rejected": self.guard.rejected_total},
                              (self.guard,))
 
-    def _on_encoders(self, msg: EncoderState) -> None:
-        arrays = self.guard.check(msg, self.get_clock().now().nanoseconds)
-        if arrays is None:
+    def _on_encoders(self, data: bytes) -> None:
+        taken = self.input.take(data, self.get_clock().now().nanoseconds)
+        if taken is None:
             return
-        stamp_ns = stamp_to_ns(msg.header.stamp)
+        stamp_ns, arrays = taken
         if self.last_stamp_ns is not None and stamp_ns <= self.last_stamp_ns:
             self.guard.reject("order", f"stamp {stamp_ns / NS:.6f} s is not after the "
                                        f"previous {self.last_stamp_ns / NS:.6f} s")
@@ -52,7 +56,7 @@ class DerivatorNode(Node):
         angle, velocity = self.derivator.update(stamp_ns / NS, arrays.counts,
                                                 arrays.last_transition, arrays.last_direction)
         self.last_stamp_ns = stamp_ns
-        self.pub.publish(self.out.fill(stamp_ns, position=angle, velocity=velocity))
+        self.pub.publish(self.out.write(stamp_ns, position=angle, velocity=velocity))
 
 
 def main(argv=None) -> int:

@@ -28,7 +28,8 @@ once this node's commands reach it again (a topic, not the drive's /drive/reset
 service: a service callback here must not wait for another node's answer).
 
 Inputs are checked (nodes/validation.py), each periodic one taken from its sender only
-(a second publisher's messages are rejected as "foreign"). A set-point off the control
+(a second publisher's messages are rejected as "foreign"); the periodic streams travel
+as CDR bytes read and written in place (nodes/streams.py). A set-point off the control
 grid is rejected too ("grid"); one for an instant already answered is not needed.
 The plan's reference torques come from /reference; a manoeuvre the pendulum
 controller aborted (latched /pendulum_controller/mode) is abandoned here too, and while
@@ -53,12 +54,13 @@ from twokpi.core.joint_control import held_reference_sample, make_velocity_loop,
 from twokpi.core.model import load_robot_model
 from twokpi.core.reference_track import ReferenceTrack
 from twokpi.core.safety import ABORTED, DAMPING, CountFallback, SafeStop, held_arm_torque
-from twokpi.nodes.convert import NS, JointStateOut, seconds_to_ns, stamp_to_ns
+from twokpi.nodes.convert import NS, seconds_to_ns, stamp_to_ns
 from twokpi.nodes.health import ERROR, OK, WARN, Health
 from twokpi.nodes.param_schema import JOINT_CONTROLLER
 from twokpi.nodes.params import check_multiple, declare
 from twokpi.nodes.qos import EVENTS, LATCHED, STREAM
 from twokpi.nodes.runner import parse_node_args, spin_node
+from twokpi.nodes.streams import RawInput, encoder_arrays, encoder_wire, joint_arrays, joint_wire
 from twokpi.nodes.validation import (
     InputGuard,
     check_encoders,
@@ -109,15 +111,25 @@ class JointControllerNode(Node):
             lambda m, now: check_encoders(m, self.names, self.model.encoder_resolution, now))
         self.guard_reference = InputGuard(
             self, "/reference", lambda m, now: check_reference(m, self.model, now))
+        self.input_states = RawInput(self.guard_states, JointState,
+                                     joint_arrays(joint_wire("/joint_states", self.model)))
+        self.input_setpoints = RawInput(
+            self.guard_setpoints, JointState,
+            joint_arrays(joint_wire("/joint_velocity_setpoint", self.model),
+                         grid_ns=self.control_ns))
+        self.input_encoders = RawInput(self.guard_encoders, EncoderState,
+                                       encoder_arrays(encoder_wire(self.model)))
         self.pub = self.create_publisher(JointState, "/joint_efforts", STREAM)
-        self.out = JointStateOut(self.actuated, frame_id=self.get_name())
+        self.out = joint_wire("/joint_efforts", self.model)
         self.pub_stop = self.create_publisher(Bool, "/emergency_stop/active", LATCHED)
         self.pub_stop.publish(Bool(data=False))
         inputs = [
-            self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM),
+            self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM,
+                                     raw=True),
             self.create_subscription(JointState, "/joint_velocity_setpoint", self._on_setpoint,
-                                     STREAM),
-            self.create_subscription(EncoderState, "/encoders", self._on_encoders, STREAM)]
+                                     STREAM, raw=True),
+            self.create_subscription(EncoderState, "/encoders", self._on_encoders, STREAM,
+                                     raw=True)]
         self.setpoint_sub = inputs[1]
         self.instants.setpoints_matched = lambda: self.setpoint_sub.get_publisher_count() > 0
         self.create_subscription(ReferenceTrajectory, "/reference", self._on_reference,
@@ -161,17 +173,16 @@ class JointControllerNode(Node):
         if msg.data:
             self.track.abandon()
 
-    def _on_encoders(self, msg: EncoderState) -> None:
-        arrays = self.guard_encoders.check(msg, self._now())
-        if arrays is not None:
-            self._publish(self.instants.on_encoders(stamp_to_ns(msg.header.stamp),
-                                                    arrays.counts, time.monotonic()))
+    def _on_encoders(self, data: bytes) -> None:
+        taken = self.input_encoders.take(data, self._now())
+        if taken is not None:
+            stamp_ns, arrays = taken
+            self._publish(self.instants.on_encoders(stamp_ns, arrays.counts, time.monotonic()))
 
-    def _on_joint_state(self, msg: JointState) -> None:
-        state = self.guard_states.check(msg, self._now())
-        if state is not None:
-            self._publish(self.instants.on_joint_state(stamp_to_ns(msg.header.stamp), state,
-                                                       time.monotonic()))
+    def _on_joint_state(self, data: bytes) -> None:
+        taken = self.input_states.take(data, self._now())
+        if taken is not None:
+            self._publish(self.instants.on_joint_state(*taken, time.monotonic()))
 
     def _check_setpoint(self, msg: JointState, now_ns: int):
         qd_set, code, why = check_joint_array(msg, self.actuated, "velocity", now_ns)
@@ -180,11 +191,10 @@ class JointControllerNode(Node):
             return None, "grid", f"stamp {stamp_ns / NS:.6f} s is not a control instant"
         return qd_set, code, why
 
-    def _on_setpoint(self, msg: JointState) -> None:
-        qd_set = self.guard_setpoints.check(msg, self._now())
-        if qd_set is not None:
-            self._publish(self.instants.on_setpoint(stamp_to_ns(msg.header.stamp), qd_set,
-                                                    time.monotonic()))
+    def _on_setpoint(self, data: bytes) -> None:
+        taken = self.input_setpoints.take(data, self._now())
+        if taken is not None:
+            self._publish(self.instants.on_setpoint(*taken, time.monotonic()))
 
     def _on_timer(self) -> None:
         answers = self.instants.on_timer(time.monotonic())
@@ -249,7 +259,7 @@ class JointControllerNode(Node):
             motion = None
         tau = self.law.torque(a.qd[:n], a.qd_set, effort_ref, (a.q, a.qd), motion)
         self.commands += 1
-        self.pub.publish(self.out.fill(a.stamp_ns, effort=tau))
+        self.pub.publish(self.out.write(a.stamp_ns, effort=tau))
 
 
 def main(argv=None) -> int:

@@ -25,7 +25,8 @@ Faults (core/safety.ManeuverSupervisor, judged on measurement stamps):
 The mode is published when it changes on /pendulum_controller/mode (std_msgs/String,
 latched): the planner refuses plans while the pendulum recovers and knows it hangs
 after an abort; the joint controller drops the aborted plan's reference torques.
-/joint_states is checked and taken from the derivator only (nodes/validation.py).
+/joint_states is checked and taken from the derivator only (nodes/validation.py); it
+and the set-points travel as CDR bytes read and written in place (nodes/streams.py).
 """
 
 from __future__ import annotations
@@ -45,12 +46,13 @@ from twokpi.core.model import load_robot_model
 from twokpi.core.pendulum_control import UP, PendulumDiagnostics
 from twokpi.core.reference_track import ReferenceTrack
 from twokpi.core.safety import ABORTED, DAMPING, SETTLING, STALE_INPUT, ManeuverSupervisor
-from twokpi.nodes.convert import NS, JointStateOut, ns_to_stamp, seconds_to_ns, stamp_to_ns
+from twokpi.nodes.convert import NS, ns_to_stamp, seconds_to_ns
 from twokpi.nodes.health import ERROR, OK, WARN, Health
 from twokpi.nodes.param_schema import PENDULUM_CONTROLLER
 from twokpi.nodes.params import check_multiple, declare
 from twokpi.nodes.qos import EVENTS, LATCHED, STREAM
 from twokpi.nodes.runner import parse_node_args, spin_node
+from twokpi.nodes.streams import RawInput, joint_arrays, joint_wire
 from twokpi.nodes.validation import InputGuard, check_joint_state, check_reference
 
 
@@ -85,6 +87,8 @@ class PendulumControllerNode(Node):
         self.n_arm = len(self.actuated)
         self.guard_states = InputGuard(
             self, "/joint_states", lambda m, now: check_joint_state(m, self.names, now))
+        self.input_states = RawInput(self.guard_states, JointState,
+                                     joint_arrays(joint_wire("/joint_states", self.model)))
         self.guard_reference = InputGuard(
             self, "/reference", lambda m, now: check_reference(m, self.model, now))
         self.steps = 0
@@ -96,9 +100,10 @@ class PendulumControllerNode(Node):
         self.pub_setpoint = self.create_publisher(JointState, "/joint_velocity_setpoint",
                                                   STREAM)
         self.pub_state = self.create_publisher(PendulumState, "/pendulum_state", STREAM)
-        self.out_setpoint = JointStateOut(self.actuated, frame_id=self.get_name())
+        self.out_setpoint = joint_wire("/joint_velocity_setpoint", self.model)
         self.pub_mode = self.create_publisher(String, "/pendulum_controller/mode", EVENTS)
-        sub = self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM)
+        sub = self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM,
+                                       raw=True)
         self.create_subscription(ReferenceTrajectory, "/reference", self._on_reference,
                                  LATCHED)
         self.create_subscription(Bool, "/emergency_stop/active", self._on_emergency_stop,
@@ -128,12 +133,11 @@ class PendulumControllerNode(Node):
         if self.last_stamp_ns is not None and now_ns - self.last_stamp_ns > self.stale_ns:
             self._set_mode(STALE_INPUT)
 
-    def _on_joint_state(self, msg: JointState) -> None:
-        state = self.guard_states.check(msg, self.get_clock().now().nanoseconds)
-        if state is None:
+    def _on_joint_state(self, data: bytes) -> None:
+        taken = self.input_states.take(data, self.get_clock().now().nanoseconds)
+        if taken is None:
             return
-        q, qd = state
-        stamp_ns = stamp_to_ns(msg.header.stamp)
+        stamp_ns, (q, qd) = taken
         if self.last_stamp_ns is not None and stamp_ns - self.last_stamp_ns > self.stale_ns:
             self.input_lost = (f"no joint states for "
                                f"{(stamp_ns - self.last_stamp_ns) / NS:.3f} s")
@@ -172,7 +176,7 @@ class PendulumControllerNode(Node):
         qd_set = self.loop.joint_setpoint(q, v_set, ref)
         self.steps += 1
         self._set_mode(diag.mode if mode == "normal" else mode)
-        self.pub_setpoint.publish(self.out_setpoint.fill(stamp_ns, velocity=qd_set))
+        self.pub_setpoint.publish(self.out_setpoint.write(stamp_ns, velocity=qd_set))
         if self.pub_state.get_subscription_count():  # tools only: not built for no one
             self.pub_state.publish(self._state_msg(stamp_ns, t_rel, ref, diag))
 

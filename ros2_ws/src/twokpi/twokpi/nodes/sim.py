@@ -30,7 +30,8 @@ commands are fresh again.
 
 Effort commands are checked (nodes/validation.py) and taken from the joint controller
 only, like a drive listening to one controller: another publisher's are rejected and
-counted ("foreign").
+counted ("foreign"). /encoders, /joint_efforts and the ground truth travel as CDR bytes
+read and written in place (nodes/streams.py).
 
 Physics starts once the control chain is connected (`wait_for_controller`) and, with
 `start_paused`, once someone calls `/sim/start` (std_srvs/Trigger): the graph script
@@ -40,7 +41,6 @@ does so when every node, the recorder included, has subscribed to every topic.
 from __future__ import annotations
 
 import json
-import math
 import threading
 import time
 
@@ -59,12 +59,13 @@ from twokpi_interfaces.msg import EncoderState
 from twokpi.core.drive import DriveWatchdog, HoldingBrake
 from twokpi.core.model import load_robot_model
 from twokpi.core.tf_tree import TfTree, Transform
-from twokpi.nodes.convert import NS, JointStateOut, ns_to_stamp, seconds_to_ns, stamp_to_ns
+from twokpi.nodes.convert import NS, ns_to_stamp, seconds_to_ns
 from twokpi.nodes.health import ERROR, OK, Health
 from twokpi.nodes.param_schema import SIM
 from twokpi.nodes.params import check_multiple, declare
 from twokpi.nodes.qos import LATCHED, STREAM
 from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
+from twokpi.nodes.streams import RawInput, encoder_wire, joint_arrays, joint_wire
 from twokpi.nodes.validation import CLOCK_TOLERANCE_NS, InputGuard, check_joint_array
 from twokpi.sim.pacing import Deadlines, PacingThread
 from twokpi.sim.plant import PybulletPlant
@@ -134,10 +135,9 @@ class SimNode(Node):
         self.plant = PybulletPlant(self.model, physics_dt, **kwargs)
         self.names = list(self.model.joint_names)
         self.actuated = list(self.model.actuated_names)
-        self.resolution = np.asarray(self.model.encoder_resolution, dtype=float)
         self._clock_msg = ClockMsg()
-        self._encoder_msg = self._encoder_template()
-        self._truth = JointStateOut(self.names)
+        self._encoder_out = encoder_wire(self.model)
+        self._truth = joint_wire("/ground_truth/joint_states", self.model)
 
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", STREAM)
         self.pub_encoders = self.create_publisher(EncoderState, "/encoders", STREAM)
@@ -151,8 +151,10 @@ class SimNode(Node):
         self.guard = InputGuard(
             self, "/joint_efforts",
             lambda m, now: check_joint_array(m, self.actuated, "effort", now))
+        self.input = RawInput(self.guard, JointState,
+                              joint_arrays(joint_wire("/joint_efforts", self.model)))
         effort_sub = self.create_subscription(JointState, "/joint_efforts", self._on_effort,
-                                              STREAM)
+                                              STREAM, raw=True)
         self.create_service(Trigger, "/sim/start", self._on_start)
         self.pub_drive = self.create_publisher(Bool, "/drive/fault/active", LATCHED)
         self.pub_drive.publish(Bool(data=False))
@@ -230,16 +232,6 @@ class SimNode(Node):
         self.t_ns += self.measurement_ns
         self.measurement_index += 1
 
-    def _encoder_template(self) -> EncoderState:
-        """The /encoders message, built once: each measurement refills its values."""
-        msg = EncoderState()
-        msg.header.frame_id = self.get_name()  # the sender (nodes/validation.SENDERS)
-        msg.name = self.names
-        msg.resolution = [float(r) for r in self.resolution]
-        msg.last_transition = [ns_to_stamp(0) for _ in self.names]
-        msg.transition_clock_period = float(self.model.transition_clock)
-        return msg
-
     def _measure(self) -> None:
         """Publish /clock, /encoders and ground truth for the instant `t_ns`."""
         wall = time.monotonic()
@@ -252,19 +244,16 @@ class SimNode(Node):
             self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = sec, nanosec
             self.pub_clock.publish(self._clock_msg)
         reading = self.plant.encoders()
-        msg = self._encoder_msg
-        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-        msg.count = [int(c) for c in reading.counts]
         # No transition yet is NaN in the plant and a zero stamp on the wire.
-        for stamp, t in zip(msg.last_transition, reading.last_transition):
-            stamp.sec, stamp.nanosec = divmod(0 if math.isnan(t) else int(round(t * 1e9)), NS)
-        msg.last_direction = [int(d) for d in reading.last_direction]
-        self.pub_encoders.publish(msg)
+        last = np.asarray(reading.last_transition, dtype=float)
+        last_ns = np.where(np.isnan(last), 0.0, np.round(last * 1e9)).astype(np.int64)
+        self.pub_encoders.publish(self._encoder_out.write(
+            self.t_ns, reading.counts, last_ns, reading.last_direction))
         self.timing.measurement(time.monotonic(), self.t_ns, self._is_control_instant())
         q = None
         if self.pub_truth.get_subscription_count():
             q, qd = self.plant.true_state()
-            self.pub_truth.publish(self._truth.fill(self.t_ns, position=q, velocity=qd))
+            self.pub_truth.publish(self._truth.write(self.t_ns, position=q, velocity=qd))
         if (self.measurement_index % self.measurements_per_tf == 0
                 and self.pub_tf.get_subscription_count()):
             if q is None:
@@ -342,17 +331,18 @@ class SimNode(Node):
         return released, message
 
     # -- commands ---------------------------------------------------------------
-    def _on_effort(self, msg: JointState) -> None:
-        effort = self.guard.check(msg, self.t_ns)
-        if effort is None:
+    def _on_effort(self, data: bytes) -> None:
+        taken = self.input.take(data, self.t_ns)
+        if taken is None:
             return
+        stamp_ns, effort = taken
         with self._lock:
             self.plant.set_torques(effort)
-            self.drive.command(stamp_to_ns(msg.header.stamp))
+            self.drive.command(stamp_ns)
             self.commands_applied += 1
-            self.timing.command(time.monotonic(), stamp_to_ns(msg.header.stamp))
+            self.timing.command(time.monotonic(), stamp_ns)
         if self.mode == "lockstep" and self.awaiting_ns is not None \
-                and stamp_to_ns(msg.header.stamp) == self.awaiting_ns:
+                and stamp_ns == self.awaiting_ns:
             self._lockstep_continue()
 
     def close(self) -> None:
