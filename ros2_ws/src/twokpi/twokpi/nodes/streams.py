@@ -16,6 +16,7 @@ object path gives, reason and count included.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -71,7 +72,8 @@ def joint_arrays(wire: JointStateWire, grid_ns: int = 0,
         stamp_ns, arrays = got
         if grid_ns and stamp_ns % grid_ns:
             return None
-        if not all(np.isfinite(a).all() for a in arrays):
+        # a sum is finite only if every value is (a finite sum that overflows goes the full way)
+        if not all(math.isfinite(a.sum()) for a in arrays):
             return None
         if check_stamp(stamp_ns, now_ns, max_age_ns)[0]:
             return None
@@ -87,11 +89,10 @@ def encoder_arrays(wire: EncoderStateWire, max_age_ns: int = DEFAULT_MAX_AGE_NS)
             return None
         if check_stamp(reading.stamp_ns, now_ns, max_age_ns)[0]:
             return None
-        direction = reading.last_direction
-        if np.any(np.abs(direction) > 1) or np.any(reading.last_transition_ns > reading.stamp_ns):
+        if not wire.directions_valid(data) or reading.last_transition_ns.max() > reading.stamp_ns:
             return None
         return reading.stamp_ns, EncoderArrays(reading.counts, reading.last_transition_ns / NS,
-                                               direction)
+                                               reading.last_direction)
     return accept
 
 

@@ -32,6 +32,7 @@ class Layout:
     def __init__(self):
         self.template = bytearray(ENCAPSULATION)
         self._fixed: list[list[int]] = [[0, _HEADER]]  # [start, end) of shared bytes
+        self._mask: tuple[int, int, int] | None = None  # (size, template, mask) as integers
 
     @property
     def size(self) -> int:
@@ -90,10 +91,20 @@ class Layout:
 
     def matches(self, data: bytes) -> bool:
         """Whether `data` is a message of this shape (its shared bytes are the template's)."""
-        if len(data) < len(self.template):
+        size = len(self.template)
+        if len(data) < size:
             return False
-        template = self.template
-        return all(data[a:b] == template[a:b] for a, b in self._fixed)
+        if self._mask is None or self._mask[0] != size:
+            self._mask = (size, *self._as_ints())
+        _, template, mask = self._mask
+        # One comparison of whole numbers: a loop over the fixed spans costs several times more.
+        return (int.from_bytes(data[:size], "little") ^ template) & mask == 0
+
+    def _as_ints(self) -> tuple[int, int]:
+        mask = bytearray(len(self.template))
+        for a, b in self._fixed:
+            mask[a:b] = b"\xff" * (b - a)
+        return int.from_bytes(self.template, "little"), int.from_bytes(mask, "little")
 
 
 def read_stamp(data, offset: int) -> int:

@@ -7,13 +7,14 @@ resolution (float64[], the robot's: fixed), last_transition (Time[]), last_direc
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
 
 import numpy as np
 
 from twokpi.wire.cdr import NS, Layout, read_stamp, write_stamp
 
-_TIME = np.dtype([("sec", "<i4"), ("nanosec", "<u4")])
+_TIME = np.dtype([("sec", "<i4"), ("nanosec", "<u4")])  # builtin_interfaces/Time
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,7 @@ class EncoderStateWire:
         self._directions = layout.array("<i1", np.zeros(n), fixed=False)
         layout.scalar("<f8", transition_clock_period, fixed=True)
         self.layout = layout
+        self._read = (struct.Struct(f"<{n}q"), struct.Struct("<" + "iI" * n), struct.Struct(f"<{n}b"))
         self._buffer = bytearray(layout.template)
         self._views = (np.frombuffer(self._buffer, "<i8", n, self._counts),
                        np.frombuffer(self._buffer, _TIME, n, self._transitions),
@@ -61,10 +63,16 @@ class EncoderStateWire:
         """The values of a message of this shape (names, resolutions, clock), else None."""
         if not self.layout.matches(data):
             return None
-        n = self._n
-        times = np.frombuffer(data, _TIME, n, self._transitions)
+        counts, times, directions = self._read
+        t = times.unpack_from(data, self._transitions)
         return EncoderReading(
             read_stamp(data, self._stamp),
-            np.frombuffer(data, "<i8", n, self._counts).copy(),
-            times["sec"].astype(np.int64) * NS + times["nanosec"],
-            np.frombuffer(data, "<i1", n, self._directions).astype(np.int64))
+            np.array(counts.unpack_from(data, self._counts), dtype=np.int64),
+            np.array([sec * NS + nanosec for sec, nanosec in zip(t[0::2], t[1::2])],
+                     dtype=np.int64),
+            np.array(directions.unpack_from(data, self._directions), dtype=np.int64))
+
+    def directions_valid(self, data: bytes) -> bool:
+        """Every last_direction of a message of this shape is −1, 0 or +1."""
+        start = self._directions
+        return not data[start:start + self._n].translate(None, b"\x00\x01\xff")

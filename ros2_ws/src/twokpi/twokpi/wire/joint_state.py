@@ -6,6 +6,8 @@ and effort[], each float64 array either one value per joint or empty.
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 
 from twokpi.wire.cdr import Layout, read_stamp, write_stamp
@@ -31,7 +33,7 @@ class JointStateWire:
         offsets = {f: layout.array("<f8", np.zeros(n if f in self.fields else 0), fixed=False)
                    for f in FIELDS}
         self.layout = layout
-        self._n = n
+        self._values = struct.Struct(f"<{n}d")
         self._offsets = tuple(offsets[f] for f in self.fields)
         self._buffer = bytearray(layout.template)
         self._views = {f: np.frombuffer(self._buffer, "<f8", n, offsets[f]) for f in self.fields}
@@ -47,6 +49,6 @@ class JointStateWire:
         """(stamp in ns, the arrays of `fields`) of a message of this shape, else None."""
         if not self.layout.matches(data):
             return None
-        n = self._n
+        unpack = self._values.unpack_from
         return read_stamp(data, self._stamp), tuple(
-            np.frombuffer(data, "<f8", n, offset).copy() for offset in self._offsets)
+            np.array(unpack(data, offset)) for offset in self._offsets)
