@@ -21,8 +21,9 @@ sim:
     wait_for_controller: true    # physics starts once the control chain is connected
     start_paused: false          # true: and once /sim/start (std_srvs/Trigger) is called
     tf_period: 0.04              # s, /tf of the links (for RViz / Foxglove)
-    # s between /clock messages: the nodes act on measurement stamps, so /clock at the
-    # control instants is enough (a multiple of the robot's measurement period, < 24 ms)
+    # s between /clock messages: the nodes act on measurement stamps, so a /clock per
+    # control period is enough (a multiple of the robot's measurement period, < 24 ms;
+    # published one measurement after each control instant, off the chain's path)
     clock_period: 0.012
     initial_phi: [0.0, 0.0]      # rad, Cardan angles at start (hanging)
     mass_scale: 1.0              # manipulator masses in the simulator only (robustness)

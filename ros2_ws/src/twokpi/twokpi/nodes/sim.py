@@ -14,9 +14,10 @@ Two modes (parameter `mode`):
 - realtime: a thread of its own paces the physics by absolute wall-clock deadlines
   (sim/pacing.py); whatever command has arrived is used.
 
-`/clock` is published every `clock_period` (by default at the control instants only):
-the nodes act on measurement stamps, and judge them against their /clock with a
-tolerance (nodes/validation.CLOCK_TOLERANCE_NS) longer than the gap. Ground truth and
+`/clock` is published every `clock_period` (by default every 12 ms, one measurement
+after each control instant, off the control chain's path): the nodes act on measurement
+stamps, and judge them against their /clock with a tolerance
+(nodes/validation.CLOCK_TOLERANCE_NS) longer than the gap. Ground truth and
 `/tf` are only computed while someone subscribes to them.
 
 The drive's watchdog (core/drive.py): an effort command older than `command_timeout`
@@ -123,6 +124,10 @@ class SimNode(Node):
         self.measurements_per_control = control_ns // self.measurement_ns
         self.measurements_per_tf = max(1, tf_ns // self.measurement_ns)
         self.measurements_per_clock = clock_ns // self.measurement_ns
+        # /clock one measurement after the instants the chain acts on, not with them:
+        # every node takes each /clock, and at a control instant that would put five
+        # deliveries in front of the chain's own.
+        self.clock_phase = 1 % self.measurements_per_clock
 
         try:
             self.drive = DriveWatchdog(seconds_to_ns(p["command_timeout"]), control_ns)
@@ -240,7 +245,7 @@ class SimNode(Node):
         if self.drive.check(self.t_ns, wall if self.mode == "realtime" else None):
             self._drive_fault()
         sec, nanosec = divmod(self.t_ns, NS)
-        if self.measurement_index % self.measurements_per_clock == 0:
+        if self.measurement_index % self.measurements_per_clock == self.clock_phase:
             self._clock_msg.clock.sec, self._clock_msg.clock.nanosec = sec, nanosec
             self.pub_clock.publish(self._clock_msg)
         reading = self.plant.encoders()

@@ -43,7 +43,8 @@ class EncoderStateWire:
         self._directions = layout.array("<i1", np.zeros(n), fixed=False)
         layout.scalar("<f8", transition_clock_period, fixed=True)
         self.layout = layout
-        self._read = (struct.Struct(f"<{n}q"), struct.Struct("<" + "iI" * n), struct.Struct(f"<{n}b"))
+        self._read = (struct.Struct(f"<{n}q"), struct.Struct("<" + "iI" * n),
+                      struct.Struct(f"<{n}b"))
         self._buffer = bytearray(layout.template)
         self._views = (np.frombuffer(self._buffer, "<i8", n, self._counts),
                        np.frombuffer(self._buffer, _TIME, n, self._transitions),
