@@ -25,24 +25,54 @@ EFFORT_FIELDS = ("effort",)
 NS = 1_000_000_000
 
 
-@dataclass(frozen=True)
-class ReferenceSample:
-    """The reference at one instant; `t` is relative to the manoeuvre start."""
+#: The fields of a ReferenceSample besides t.
+SAMPLE_FIELDS = ("h", "h_d1", "h_d2", "u", "u_d1", "s_r_dot", "s", "v_s", "a_s", "q", "q_d1",
+                 "q_d2", "effort")
+#: The rates among them: zero outside [0, duration], where the reference holds still.
+_RATES = frozenset(("h_d1", "h_d2", "u_d1", "v_s", "a_s", "q_d1", "q_d2"))
 
-    t: float
-    h: np.ndarray
-    h_d1: np.ndarray
-    h_d2: np.ndarray
-    u: np.ndarray
-    u_d1: np.ndarray
-    s_r_dot: float
-    s: np.ndarray
-    v_s: np.ndarray
-    a_s: np.ndarray
-    q: np.ndarray
-    q_d1: np.ndarray
-    q_d2: np.ndarray
-    effort: np.ndarray
+
+class ReferenceSample:
+    """The reference at one instant; `t` is relative to the manoeuvre start.
+
+    Given every field (SAMPLE_FIELDS) by keyword, or made by `Reference.sample`, which
+    interpolates a field on its first use only: the controllers read a few of the
+    thirteen at each measurement, and each costs several numpy operations.
+    """
+
+    def __init__(self, t: float, **fields):
+        missing = set(SAMPLE_FIELDS) - set(fields)
+        if missing or len(fields) != len(SAMPLE_FIELDS):
+            raise TypeError(f"ReferenceSample needs exactly the fields {SAMPLE_FIELDS}")
+        self.t = t
+        self._grid = None
+        self.__dict__.update(fields)
+
+    @classmethod
+    def interpolated(cls, ref: Reference, t_rel: float, k: int, w: float, at_rest: bool):
+        sample = cls.__new__(cls)
+        sample.t = float(t_rel)
+        sample._grid = (ref, k, w, at_rest)
+        return sample
+
+    def __getattr__(self, name: str):
+        grid = self.__dict__.get("_grid")
+        if grid is None or name not in SAMPLE_FIELDS:
+            raise AttributeError(name)
+        ref, k, w, at_rest = grid
+        a = getattr(ref, name)
+        if at_rest and name in _RATES:
+            value = np.zeros(a.shape[1])
+        elif len(a) == 1:
+            value = a[0].copy()
+        else:
+            value = (1.0 - w) * a[k] + w * a[k + 1]
+        if name == "u":
+            value /= np.linalg.norm(value)
+        elif name == "s_r_dot":
+            value = float(value)
+        setattr(self, name, value)
+        return value
 
 
 @dataclass
@@ -94,28 +124,5 @@ class Reference:
         k = min(int(x), n - 2) if n > 1 else 0
         w = x - k if n > 1 else 0.0
 
-        def lerp(a: np.ndarray) -> np.ndarray:
-            if n == 1:
-                return a[0].copy()
-            return (1.0 - w) * a[k] + w * a[k + 1]
-
-        u = lerp(self.u)
-        u /= np.linalg.norm(u)
-        at_rest = t_rel < 0.0 or t_rel > self.duration
-        zero3 = np.zeros(3)
-        return ReferenceSample(
-            t=float(t_rel),
-            h=lerp(self.h),
-            h_d1=zero3 if at_rest else lerp(self.h_d1),
-            h_d2=zero3 if at_rest else lerp(self.h_d2),
-            u=u,
-            u_d1=zero3 if at_rest else lerp(self.u_d1),
-            s_r_dot=float(lerp(self.s_r_dot)),
-            s=lerp(self.s),
-            v_s=zero3 if at_rest else lerp(self.v_s),
-            a_s=zero3 if at_rest else lerp(self.a_s),
-            q=lerp(self.q),
-            q_d1=np.zeros(self.q.shape[1]) if at_rest else lerp(self.q_d1),
-            q_d2=np.zeros(self.q.shape[1]) if at_rest else lerp(self.q_d2),
-            effort=lerp(self.effort),
-        )
+        return ReferenceSample.interpolated(self, t_rel, k, w,
+                                            t_rel < 0.0 or t_rel > self.duration)
