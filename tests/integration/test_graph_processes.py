@@ -144,8 +144,9 @@ def _stamps_clock(bag):
 def test_bag_holds_every_instant_of_every_node_output(run):
     """Nothing the nodes published is missing from the bag.
 
-    Measurements: every 4 ms from t = 0 to the end, on all three topics; /clock at the
-    control instants (the simulator's clock_period), with ground truth (the recorder
+    Measurements: every 4 ms from t = 0 to the end, on all three topics; /clock every
+    control period, one measurement after each control instant (the simulator's
+    clock_period), with ground truth (the recorder
     subscribes to it, so the simulator publishes it). Efforts: every
     control instant (the joint controller holds the arm on its own before the first
     set-point). Set-points and pendulum states: every control instant from the first
@@ -160,7 +161,7 @@ def test_bag_holds_every_instant_of_every_node_output(run):
         assert counts[topic] == len(measurements), topic
     assert _stamps(bag, "/joint_states") == measurements
     control = measurements[::3]
-    assert _stamps_clock(bag) == control
+    assert _stamps_clock(bag) == measurements[1::3]
     assert _stamps(bag, "/joint_efforts") == control
     setpoints = _stamps(bag, "/joint_velocity_setpoint")
     assert setpoints[0] < 1_000_000_000

@@ -1,7 +1,8 @@
 """A minimal Foxglove WebSocket client (the public ws-protocol), on `websockets`.
 
-foxglove-sdk speaks the protocol under the subprotocol name "foxglove.sdk.v1" (the same
-messages as "foxglove.websocket.v1", which it no longer accepts). JSON text frames
+The protocol has two names, "foxglove.sdk.v1" (foxglove-sdk's) and
+"foxglove.websocket.v1" (the published specification's): the same messages; the
+client offers the one it is given. JSON text frames
 carry serverInfo, advertise and status; binary frames start with an opcode: 0x01
 message data (subscription id u32 LE, log time u64 LE, payload), 0x02 time (u64 LE).
 
@@ -37,13 +38,13 @@ class Received:
 class FoxClient:
     """One connection, as a context manager; `pump` reads frames into `received`."""
 
-    def __init__(self, url: str, timeout: float = 30.0):
+    def __init__(self, url: str, timeout: float = 30.0, subprotocol: str = SUBPROTOCOL):
         deadline = time.monotonic() + timeout
         while True:
             try:
                 # No proxy, no compression: a plain local connection, as Foxglove's.
                 self.ws: ClientConnection = connect(
-                    url, subprotocols=[SUBPROTOCOL], proxy=None, compression=None,
+                    url, subprotocols=[subprotocol], proxy=None, compression=None,
                     open_timeout=5, max_size=None)
                 break
             except (ConnectionRefusedError, OSError):

@@ -10,7 +10,8 @@ deserialized, stamped with the sim time of their arrival (`ArrivalClock`).
 Like the recorder, the subscriptions live on an inner node that no executor spins: a
 steady timer takes whatever has arrived every `poll_period`, so the view costs one
 executor cycle per batch, not per message. The WebSocket server (foxglove-sdk, its own
-threads) reports subscriptions through `Demand`; a client that sends garbage, asks for
+threads, behind `view/relay.py`, which lets in clients of either protocol name) reports
+subscriptions through `Demand`; a client that sends garbage, asks for
 channels that do not exist or vanishes is the SDK's business and never reaches ROS.
 The view is a process of its own, off the graph's control path.
 """
@@ -41,6 +42,7 @@ from twokpi.view.channels import (
     Latched,
     channel_spec,
 )
+from twokpi.view.relay import Relay
 
 
 class _Listener:
@@ -78,12 +80,19 @@ class View(Node):
         self._arrival = ArrivalClock(sim_time=True)
         self._sent_time: int | None = None
         try:
+            # The SDK on a loopback port of its own, behind the relay (view/relay.py),
+            # which speaks both names of the protocol on the user's address.
             self.server = foxglove.start_server(
-                name="twokpi", host=host, port=port, capabilities=[Capability.Time],
+                name="twokpi", host="127.0.0.1", port=0, capabilities=[Capability.Time],
                 server_listener=_Listener(self._demand), context=self._fox)
-        except Exception as exc:  # the SDK's own error types: a busy port, a bad host
+        except Exception as exc:  # the SDK's own error types
+            raise ConfigError(f"cannot start the Foxglove server: {exc}") from None
+        try:
+            self._relay = Relay(host, port, f"ws://127.0.0.1:{self.server.port}")
+        except OSError as exc:
+            self.server.stop()
             raise ConfigError(f"cannot serve on {host}:{port}: {exc}") from None
-        self.url = f"ws://{host}:{self.server.port}"
+        self.url = f"ws://{host}:{self._relay.port}"
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = self.create_timer(poll_period, self.poll, clock=steady)
         self._discovery = self.create_timer(discovery_period, self.discover, clock=steady)
@@ -171,6 +180,7 @@ class View(Node):
     def close(self) -> None:
         self._timer.cancel()
         self._discovery.cancel()
+        self._relay.stop()
         self.server.stop()
         self._inner.destroy_node()
 
