@@ -31,8 +31,9 @@ commands are fresh again.
 
 Effort commands are checked (nodes/validation.py) and taken from the joint controller
 only, like a drive listening to one controller: another publisher's are rejected and
-counted ("foreign"). /encoders, /joint_efforts and the ground truth travel as CDR bytes
-read and written in place (nodes/streams.py).
+counted ("foreign"). /encoders, /joint_efforts, the ground truth and /tf travel as CDR
+bytes read and written in place (nodes/streams.py, wire/); ground truth and /tf are
+published off the lock the pacing thread and the command callback share.
 
 Physics starts once the control chain is connected (`wait_for_controller`) and, with
 `start_paused`, once someone calls `/sim/start` (std_srvs/Trigger): the graph script
@@ -71,6 +72,7 @@ from twokpi.nodes.validation import CLOCK_TOLERANCE_NS, InputGuard, check_joint_
 from twokpi.sim.pacing import Deadlines, PacingThread
 from twokpi.sim.plant import PybulletPlant
 from twokpi.sim.timing import TimingStats
+from twokpi.wire.tf_message import TfMessageWire
 
 
 def _tf_message(transforms: list[Transform], stamp) -> TFMessage:
@@ -149,6 +151,8 @@ class SimNode(Node):
         self.pub_truth = self.create_publisher(JointState, "/ground_truth/joint_states", STREAM)
         self.pub_tf = self.create_publisher(TFMessage, "/tf", 10)
         self.tf_tree = TfTree(self.model)
+        self._tf_out = TfMessageWire(
+            (t.parent, t.child) for t in self.tf_tree.moving_transforms(np.zeros(len(self.names))))
         self.pub_tf_static = self.create_publisher(TFMessage, "/tf_static", LATCHED)
         self.pub_tf_static.publish(_tf_message(self.tf_tree.static, ns_to_stamp(0)))
         self.pub_description = self.create_publisher(String, "/robot_description", LATCHED)
@@ -238,7 +242,12 @@ class SimNode(Node):
         self.measurement_index += 1
 
     def _measure(self) -> None:
-        """Publish /clock, /encoders and ground truth for the instant `t_ns`."""
+        """Publish /clock, /encoders and the tools' outputs for the instant `t_ns`."""
+        self._publish_tools(self._measure_chain())
+
+    def _measure_chain(self) -> tuple | None:
+        """/clock and /encoders for the instant `t_ns`; what the tools' outputs need
+        (t_ns, the true q and q̇, whether ground truth and /tf are due), or None."""
         wall = time.monotonic()
         if self._is_control_instant():
             self.drive.measured(self.t_ns, wall)
@@ -255,19 +264,26 @@ class SimNode(Node):
         self.pub_encoders.publish(self._encoder_out.write(
             self.t_ns, reading.counts, last_ns, reading.last_direction))
         self.timing.measurement(time.monotonic(), self.t_ns, self._is_control_instant())
-        q = None
-        if self.pub_truth.get_subscription_count():
-            q, qd = self.plant.true_state()
-            self.pub_truth.publish(self._truth.write(self.t_ns, position=q, velocity=qd))
-        if (self.measurement_index % self.measurements_per_tf == 0
-                and self.pub_tf.get_subscription_count()):
-            if q is None:
-                q, _ = self.plant.true_state()
-            self._publish_tf(ns_to_stamp(self.t_ns), q)
+        truth = self.pub_truth.get_subscription_count() > 0
+        tf = (self.measurement_index % self.measurements_per_tf == 0
+              and self.pub_tf.get_subscription_count() > 0)
+        if not (truth or tf):
+            return None
+        q, qd = self.plant.true_state()
+        return self.t_ns, q, qd, truth, tf
 
-    def _publish_tf(self, stamp, q) -> None:
-        """The moving joints at the true angles (the fixed ones are on /tf_static)."""
-        self.pub_tf.publish(_tf_message(self.tf_tree.moving_transforms(q), stamp))
+    def _publish_tools(self, tools: tuple | None) -> None:
+        """Ground truth and /tf, for tools only: in real time, off the simulator's lock,
+        so that a command arriving meanwhile is applied without waiting for them."""
+        if tools is None:
+            return
+        t_ns, q, qd, truth, tf = tools
+        if truth:
+            self.pub_truth.publish(self._truth.write(t_ns, position=q, velocity=qd))
+        if tf:
+            moving = self.tf_tree.moving_transforms(q)
+            self.pub_tf.publish(self._tf_out.write(
+                t_ns, [t.translation for t in moving], [t.rotation for t in moving]))
 
     def _is_control_instant(self) -> bool:
         return self.measurement_index % self.measurements_per_control == 0
@@ -304,7 +320,8 @@ class SimNode(Node):
         """One measurement instant, run by the pacing thread at its deadline."""
         with self._lock:
             self._advance_one_measurement()
-            self._measure()
+            tools = self._measure_chain()
+        self._publish_tools(tools)
 
     # -- the drive ----------------------------------------------------------------
     def _drive_fault(self) -> None:
