@@ -156,6 +156,15 @@ def test_realtime(tmp_path, ros_env):
 
 
 # -- the harness and plant options the benchmarks rely on ---------------------------------
+def test_view(tmp_path, ros_env):
+    r = run_bench("view", tmp_path, ros_env, timeout=400.0)
+    assert set(r) == {"no view", "view, no client", "view and clients"}
+    for case in r.values():
+        assert case["missed_after_start"] >= 0 and case["missed_in_phase"] >= 0
+        assert case["after_start_s"] > 0 and case["phase_s"] > 0
+        assert isinstance(case["drive_fault"], str)
+
+
 def test_harness_command_latency_delays_each_torque_by_its_latency():
     import numpy as np
     from twokpi.core.planner.maneuvers import plan
