@@ -14,10 +14,11 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 sys.path.insert(0, str(Path(__file__).parent / "support"))
 
-from twokpi.rosdomain import claim_domain_id  # noqa: E402
+from twokpi.rosdomain import claim_domain  # noqa: E402
 
-_DOMAIN_LOCK = claim_domain_id()
-os.environ["ROS_DOMAIN_ID"] = str(_DOMAIN_LOCK.domain_id)
+# Claimed free, held for the whole run: a graph a test starts knows from the lock (and
+# CLAIMED_ENV) that no other graph can be on it unless a test started one.
+_DOMAIN_LOCK = claim_domain("twokpi test run")
 
 import pytest  # noqa: E402
 from rosfixtures import executor, ros_context  # noqa: E402,F401

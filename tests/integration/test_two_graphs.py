@@ -3,9 +3,12 @@
 1. Two `twokpi-demo` runs started at the same time without ROS_DOMAIN_ID take a free
    domain each: both succeed, and each bag holds only its own graph's messages (one
    /clock timeline, every measurement once).
-2. With ROS_DOMAIN_ID forced to one domain: a second `twokpi-graph` exits 2 within a
-   few seconds, naming the domain and what it found; a second `twokpi-sim` started by
-   hand exits 2 too; the first graph's swing-up then succeeds (judged from its data).
+2. With ROS_DOMAIN_ID forced to one domain: a second `twokpi-graph` exits 2, refused by
+   the first one's graph lock, naming the domain and the holder; a second `twokpi-sim`
+   started by hand exits 2 too (by discovery: a node takes no lock); the first graph's
+   swing-up then succeeds (judged from its data).
+3. On a domain set by hand, where no lock can tell (a lone simulator holds none): the
+   graph finds the simulator by discovery and exits 2.
 """
 
 from __future__ import annotations
@@ -19,6 +22,9 @@ import time
 from pathlib import Path
 
 import pytest
+from twokpi.nodes import presence
+from twokpi.nodes.runner import IN_GRAPH
+from twokpi.rosdomain import CLAIMED_ENV
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -73,8 +79,10 @@ def test_a_second_graph_or_simulator_on_a_busy_domain_exits_2_and_the_first_runs
         print(f"second graph refused after {refused_after:.1f} s: {second.stderr.strip()}")
         assert second.returncode == 2, second.stderr
         assert f"ROS_DOMAIN_ID={domain} already has a twokpi graph" in second.stderr
-        assert "export ROS_DOMAIN_ID" in second.stderr  # (what it found: a node, /clock)
-        assert refused_after < 15.0  # the discovery wait (4 s) and the start-up
+        assert f"pid {first.pid} holds its lock" in second.stderr
+        assert "export ROS_DOMAIN_ID" in second.stderr
+        # The lock answers before rclpy starts: no discovery wait (4 s) in it.
+        assert refused_after < presence.DISCOVERY_WAIT
         sim = subprocess.run([str(BIN / "twokpi-sim")], env=ros_env, text=True,
                              capture_output=True, timeout=60)
         assert sim.returncode == 2, sim.stderr
@@ -90,6 +98,27 @@ def test_a_second_graph_or_simulator_on_a_busy_domain_exits_2_and_the_first_runs
         out = first.communicate(timeout=60)[0]
     assert first.returncode == 0, out
     assert "NODE DIED" not in out
+
+
+def test_a_graph_on_a_domain_set_by_hand_finds_a_lockless_simulator_by_discovery(ros_env):
+    env = {k: v for k, v in ros_env.items() if k != CLAIMED_ENV}  # as set by hand
+    # A simulator alone takes no lock (a graph started by `ros2 launch` takes none).
+    sim = subprocess.Popen([str(BIN / "twokpi-sim")], env={**env, IN_GRAPH: "1"},
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert "plant ready" in _read_until(sim, "plant ready")
+        graph = subprocess.run([str(BIN / "twokpi-graph")], env=env, text=True,
+                               capture_output=True, timeout=60)
+        assert graph.returncode == 2, graph.stderr
+        domain = env["ROS_DOMAIN_ID"]
+        # whichever discovery showed first: its node name or its /clock publisher
+        assert re.search(rf"ROS_DOMAIN_ID={domain} already has a twokpi graph "
+                         r"\((node sim|a /clock publisher)", graph.stderr), graph.stderr
+        assert "Traceback" not in graph.stderr
+        assert sim.poll() is None  # the probe only listened
+    finally:
+        sim.send_signal(signal.SIGINT)
+        sim.communicate(timeout=60)
 
 
 def _read_until(proc: subprocess.Popen, text: str) -> str:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from twokpi.rosenv import apply_ros_defaults
 
-from twokpi_bringup.domain import graph_context, take_domain
+from twokpi_bringup.domain import open_graph_domain, take_domain
 from twokpi_bringup.graph import Graph
 from twokpi_bringup.supervise import fail_if_dead
 
@@ -51,9 +51,10 @@ def main(argv=None) -> int:
     velocity_loop = graph.parameter("joint_controller", "velocity_loop")
     print(f"joint velocity loop: {velocity_loop} (joint_controller velocity_loop, "
           f"{graph.params})", flush=True)
-    context = graph_context("twokpi-demo", domain_id, _lock, graph)
-    if context is None:
+    held = open_graph_domain("twokpi-demo", domain_id, _lock, graph)
+    if held is None:
         return 2
+    context = held.context
     try:
         graph.start()
         graph.wait_ready(context)

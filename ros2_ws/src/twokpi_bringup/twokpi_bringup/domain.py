@@ -3,14 +3,36 @@
 Two graphs on one domain talk to each other's nodes (they have the same names), and both
 fail. So twokpi-graph and twokpi-demo take a free domain (twokpi/rosdomain.py, the lock
 the tests use) when ROS_DOMAIN_ID is not set, and say which; and on any domain they
-refuse to start beside another twokpi graph (a simulator, a /clock publisher, any of its
-node names), exit 2, without disturbing it: the probe only listens.
+refuse to start beside another twokpi graph, exit 2, without disturbing it.
+
+A graph of this machine holds its domain's graph lock: a second one finds it held at
+once, even if both started at the same time. Where the locks answer for the whole
+domain, that is all: the domain was claimed free (by this graph, or by the test run that
+started it and holds it) and discovery reaches this machine only, so no graph can be on
+it unseen. Elsewhere (a ROS_DOMAIN_ID set by hand, which a graph of another machine or
+one started without the lock, by `ros2 launch`, may use; discovery widened to other
+machines) a probe listens to discovery for a while (nodes/presence.py): a simulator, a
+/clock publisher, any of the graph's node names.
 """
 
 from __future__ import annotations
 
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+
 from twokpi.nodes.presence import present
-from twokpi.rosdomain import GRAPH, DomainLock, held_domains, use_free_domain
+from twokpi.rosdomain import (
+    GRAPH,
+    DomainLock,
+    claimed_for_us,
+    domain_holder,
+    graph_holder,
+    lock_graph,
+    use_free_domain,
+)
+from twokpi.rosenv import DEFAULT_DISCOVERY_RANGE
 
 #: What betrays a running twokpi graph (besides its node names).
 TOPICS = ("/clock",)
@@ -25,35 +47,62 @@ def take_domain(prog: str, say=print) -> tuple[int, DomainLock | None]:
     return domain_id, lock
 
 
-def busy_message(prog: str, context, domain_id: int, lock: DomainLock | None,
-                 node_names) -> str:
-    """'' if the domain has no twokpi graph yet, else the one-line refusal.
+def discovery_stays_here(env=os.environ, own_peers: bool = False) -> bool:
+    """Whether discovery reaches this machine's participants only: loopback range and no
+    static peers, except the hosts this graph made itself (`own_peers`, --hosts)."""
+    local = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", DEFAULT_DISCOVERY_RANGE) in (
+        "LOCALHOST", "OFF")
+    return local and (own_peers or not env.get("ROS_STATIC_PEERS"))
 
-    A graph of this machine holds its domain's lock (`lock` is then None here): found at
-    once, even if both started at the same time. Else discovery tells (a graph of
-    another machine, or one started without the lock)."""
-    holder = held_domains().get(domain_id) if lock is None else None
-    found = [f"pid {holder.split()[0]} holds its lock"] if holder else \
-        present(context, node_names, TOPICS)
-    if not found:
-        return ""
+
+def locks_answer(domain_id: int, lock: DomainLock | None, own_peers: bool = False) -> bool:
+    """Whether the locks alone tell if the domain has a twokpi graph (module docstring)."""
+    return claimed_for_us(domain_id, lock) and discovery_stays_here(own_peers=own_peers)
+
+
+@dataclass
+class GraphDomain:
+    """What a graph holds on its domain for as long as it runs."""
+
+    context: object  # the initialised rclpy Context
+    graph_lock: DomainLock
+
+
+def _refusal(prog: str, domain_id: int, found: list[str]) -> str:
     return (f"{prog}: ROS_DOMAIN_ID={domain_id} already has a twokpi graph ({', '.join(found)}); "
             "not starting a second one on it. Unset ROS_DOMAIN_ID to get a free domain, or "
             "choose another: export ROS_DOMAIN_ID=N (1..101)")
 
 
-def graph_context(prog: str, domain_id: int, lock: DomainLock | None, graph):
-    """An initialised rclpy context for `graph`, or None (said on stderr) if its domain
-    already has a twokpi graph."""
-    import sys
-
+def open_graph_domain(prog: str, domain_id: int, lock: DomainLock | None, graph,
+                      own_peers: bool = False,
+                      phase: Callable[[str], None] = lambda _: None) -> GraphDomain | None:
+    """The graph lock and an initialised rclpy context for `graph` on its domain, or
+    None (said on stderr) if the domain already has a twokpi graph."""
     import rclpy
 
+    graph_lock = lock_graph(domain_id, f"{GRAPH} ({prog})")
+    # A domain lock held by another process running graphs (a benchmark's, one of a
+    # graph from before graph locks) betrays a graph too.
+    holder = graph_holder(domain_id) if graph_lock is None else (
+        domain_holder(domain_id) if lock is None else None)
+    if graph_lock is None or (holder and GRAPH in holder):
+        who = f"pid {holder.split()[0]}" if holder else "another process"
+        if graph_lock:
+            graph_lock.handle.close()
+        print(_refusal(prog, domain_id, [f"{who} holds its lock"]), file=sys.stderr)
+        return None
+    phase("domain's graph lock taken")
     context = rclpy.context.Context()
     rclpy.init(context=context)
-    busy = busy_message(prog, context, domain_id, lock, [n for _, n in graph.nodes()])
-    if busy:
-        print(busy, file=sys.stderr)
+    phase("rclpy initialised")
+    if locks_answer(domain_id, lock, own_peers):
+        phase("domain checked by its locks: no other graph")
+        return GraphDomain(context, graph_lock)
+    found = present(context, [n for _, n in graph.nodes()], TOPICS)
+    if found:
+        print(_refusal(prog, domain_id, found), file=sys.stderr)
         context.try_shutdown()
         return None
-    return context
+    phase("domain checked by discovery: no other graph")
+    return GraphDomain(context, graph_lock)

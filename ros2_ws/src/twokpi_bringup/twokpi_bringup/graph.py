@@ -24,6 +24,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,7 +37,8 @@ from twokpi.view import DEFAULT_HOST, DEFAULT_PORT, tcp_port
 
 from twokpi_bringup import hosts as netns
 from twokpi_bringup import params_file
-from twokpi_bringup.domain import graph_context, take_domain
+from twokpi_bringup.domain import open_graph_domain, take_domain
+from twokpi_bringup.phases import Phases
 from twokpi_bringup.supervise import Supervisor
 
 #: (executable, node name) of every node, in start order.
@@ -240,12 +242,14 @@ class Graph:
     def dead(self) -> dict[str, int]:
         return {name: p.returncode for name, p in self.procs.items() if p.poll() is not None}
 
-    def wait_ready(self, context, timeout: float = 60.0) -> None:
+    def wait_ready(self, context, timeout: float = 60.0,
+                   phase: Callable[[str], None] = lambda _: None) -> None:
         """Block until every node and link is up, then start the (paused) simulator.
 
         Ready means: every node is in the graph, every link has its publishers and
         subscriptions, /plan answers, and every node has reported on /diagnostics that
         its input subscriptions are matched (DDS matching trails the graph view).
+        `phase` is told when each node appears and when each of these holds.
         RuntimeError naming what is missing after `timeout` wall seconds.
         """
         from diagnostic_msgs.msg import DiagnosticArray
@@ -273,24 +277,41 @@ class Graph:
         start = probe.create_client(Trigger, "/sim/start")
         deadline = time.monotonic() + timeout
         missing = ["(not checked yet)"]
+        told: set[str] = set()
+
+        def tell(what: str, done: bool) -> None:
+            if done and what not in told:
+                told.add(what)
+                phase(what)
+
         try:
             while time.monotonic() < deadline:
                 if self.dead():
                     raise RuntimeError(f"node process exited during start-up: {self.dead()}")
-                missing = self._missing(probe, client) + (
-                    [] if start.service_is_ready() else ["service /sim/start"]) + [
-                    f"matched inputs of {n}" for _, n in NODES if not connected.get(n)] + [
-                    f"{need} subscriptions matched by the writer of {topic}"
-                    for topic, need in self._stream_subscribers() if matched.get(topic, 0) < need]
+                names = set(probe.get_node_names())
+                for _, node in self.nodes():
+                    tell(f"node {node} in the graph", node in names)
+                links = self._missing(probe, client, names) + (
+                    [] if start.service_is_ready() else ["service /sim/start"])
+                inputs = [f"matched inputs of {n}" for _, n in NODES if not connected.get(n)]
+                writers = [f"{need} subscriptions matched by the writer of {topic}"
+                           for topic, need in self._stream_subscribers()
+                           if matched.get(topic, 0) < need]
+                tell("every link and service seen", not links)
+                tell("every node's inputs matched", not inputs)
+                tell("every stream's writer matched", not writers)
+                missing = links + inputs + writers
                 if not missing:
                     future = start.call_async(Trigger.Request())
                     while not future.done() and time.monotonic() < deadline:
                         executor.spin_once(timeout_sec=0.1)
                     if future.done():
+                        phase("simulator started (/sim/start answered)")
                         return
                     missing = ["an answer from /sim/start"]
                     break
-                executor.spin_once(timeout_sec=0.1)
+                # Wakes on any message (diagnostics); the graph view has no event here.
+                executor.spin_once(timeout_sec=0.02)
         finally:
             executor.remove_node(probe)
             probe.destroy_node()
@@ -303,8 +324,7 @@ class Graph:
         return [(topic, subs + (1 if self.record else 0)) for topic, _, subs in LINKS
                 if topic in SENDERS]
 
-    def _missing(self, probe, client) -> list[str]:
-        names = set(probe.get_node_names())
+    def _missing(self, probe, client, names: set[str]) -> list[str]:
         missing = [f"node {n}" for _, n in self.nodes() if n not in names]
         for topic, pubs, subs in LINKS:
             if probe.count_publishers(topic) < pubs:
@@ -393,6 +413,9 @@ def parse_args(argv):
                              "over DDS on a private veth link; needs root (docs/multi-host.md)")
     parser.add_argument("--recorder-host", choices=netns.HOSTS, default=netns.CONTROL,
                         help="with --hosts: where the recorder runs (default control)")
+    parser.add_argument("--verbose", action="store_true",
+                        help="print each start-up phase on stderr with its time since "
+                             "the command started")
     parser.add_argument("--in-hosts", metavar="RUN_ID", help=argparse.SUPPRESS)
     return parser.parse_args(argv)
 
@@ -500,6 +523,9 @@ def main(argv=None) -> int:
     apply_ros_defaults()
     argv = sys.argv[1:] if argv is None else argv
     args = parse_args(argv)
+    phase = Phases(say=(lambda line: print(f"twokpi-graph: {line}", file=sys.stderr,
+                                           flush=True)) if args.verbose else None)
+    phase("python and twokpi-graph's imports")
     if args.hosts:
         return netns.run_graph_on_hosts(argv)
     try:
@@ -509,15 +535,19 @@ def main(argv=None) -> int:
         print(f"twokpi-graph: {err}", file=sys.stderr)
         return 2
     domain_id, _lock = take_domain("twokpi-graph")  # the lock lives as long as the graph
-    context = graph_context("twokpi-graph", domain_id, _lock, graph)
-    if context is None:
+    phase(f"domain {domain_id} taken")
+    held = open_graph_domain("twokpi-graph", domain_id, _lock, graph,
+                             own_peers=args.in_hosts is not None, phase=phase)
+    if held is None:
         return 2
+    context = held.context
     stop = {"now": False}
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.update(now=True))
     graph.start()
+    phase(f"{len(graph.procs)} node processes started")
     try:
-        graph.wait_ready(context, timeout=args.timeout)
+        graph.wait_ready(context, timeout=args.timeout, phase=phase)
         pids = ", ".join(f"{name} {p.pid}" for name, p in graph.procs.items())
         print(f"twokpi-graph: ready ({args.mode}); {len(graph.nodes())} nodes in "
               f"{len(graph.procs)} processes (pids: {pids}). "

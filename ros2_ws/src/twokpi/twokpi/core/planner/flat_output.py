@@ -12,7 +12,6 @@ import functools
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .alpha import alpha_derivatives
 
@@ -38,7 +37,17 @@ def crossing_s() -> float:
     f̈_x > 0 near s = 1 (f_x ~ a(1 − s)^5) and f̈_x(1/2) = −α̇²(1/2) < 0, and there is
     a single sign change in between; s_c does not depend on r or g.
     """
-    return float(brentq(lambda s: f_derivatives(s, 2)[2].real, 0.5, 0.99, xtol=1e-15))
+    # Bisection rather than scipy's brentq: importing scipy.optimize took half a second
+    # of every node's start-up (each controller plans a hold at start), for one root.
+    lo, hi = 0.5, 0.99
+    while True:
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi) or hi - lo <= 1e-15:
+            return mid
+        if f_derivatives(mid, 2)[2].real < 0.0:
+            lo = mid
+        else:
+            hi = mid
 
 
 def swing_duration(radius: float, g: float) -> float:
