@@ -16,6 +16,7 @@ import os
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -205,10 +206,19 @@ def make_executor(context: rclpy.context.Context):
 
 
 def flush_publishers(node: Node, timeout: float = 1.0) -> None:
-    """Wait until every reliable subscriber has the node's last messages (or `timeout`)."""
+    """Wait until every reliable subscriber has the node's last messages, `timeout` wall
+    seconds at most in all.
+
+    One deadline for all the publishers, not one each: a subscriber acknowledges at the
+    writer's next heartbeat (Fast DDS: every 3 s), so a wait often runs to its end, and
+    the simulator's stop took a second per stream. rclpy holds the GIL while it waits:
+    the waits cannot overlap.
+    """
+    deadline = time.monotonic() + timeout
     for publisher in node.publishers:
+        left = max(0.0, deadline - time.monotonic())  # 0: whether acked, without waiting
         try:
-            publisher.wait_for_all_acked(Duration(seconds=timeout))
+            publisher.wait_for_all_acked(Duration(seconds=left))
         except Exception:  # a best-effort or already finalised publisher has nothing to wait for
             continue
 
