@@ -27,28 +27,18 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from capabilities import fifo_refused
 from faultrun import Run
 from procs import child_pid
 from twokpi.core.model import load_robot_model
 from twokpi.nodes.convert import NS, stamp_to_ns
-from twokpi.nodes.realtime import check_fifo
-from twokpi_bringup.graph import REALTIME_PRIORITY
-
-
-def _fifo_refused() -> str:
-    try:
-        check_fifo(REALTIME_PRIORITY)
-    except PermissionError as err:
-        return str(err)
-    return ""
-
 
 pytestmark = [
     pytest.mark.ros, pytest.mark.slow, pytest.mark.realtime,
     # A real-time control loop runs at real-time priority (twokpi-graph's realtime
     # default); without it a busy machine delays the chain past its deadlines.
-    pytest.mark.skipif(bool(_fifo_refused()), reason=f"the realtime graph's chain needs "
-                       f"SCHED_FIFO: {_fifo_refused()} (CI runs as root)"),
+    pytest.mark.skipif(bool(fifo_refused()), reason=f"the realtime graph's chain needs "
+                       f"SCHED_FIFO: {fifo_refused()}"),
 ]
 
 GRAPH = Path(sys.executable).parent / "twokpi-graph"

@@ -10,12 +10,11 @@ the tests of this module; the link fault in real time is in test_graph_hosts_lin
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import subprocess
 
 import numpy as np
 import pytest
+from capabilities import netns_refused
 from splitgraph import SplitGraph, root_links, root_routes
 from twokpi.bag.reader import count_messages
 from twokpi.core.kinematics import pendulum_direction
@@ -24,8 +23,7 @@ from twokpi_bringup import hosts as netns
 
 pytestmark = [
     pytest.mark.ros, pytest.mark.slow,
-    pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
-                       reason="network namespaces need root and iproute2 (CI runs as root)"),
+    pytest.mark.skipif(bool(netns_refused()), reason=netns_refused()),
 ]
 
 HOLD = 3.0

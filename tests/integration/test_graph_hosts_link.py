@@ -14,21 +14,19 @@ is delivered once it is back). Relies on the simulated drive's command watchdog 
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from capabilities import fifo_refused, netns_refused
 from splitgraph import SplitGraph
 from twokpi.nodes.convert import NS, stamp_to_ns
 from twokpi_bringup import hosts as netns
 
 pytestmark = [
     pytest.mark.ros, pytest.mark.slow,
-    pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
-                       reason="network namespaces need root and iproute2 (CI runs as root)"),
+    pytest.mark.skipif(bool(netns_refused()), reason=netns_refused()),
 ]
 
 HOLD, BEFORE, OUTAGE = 6.0, 1.5, 0.5
@@ -36,6 +34,15 @@ HOLD, BEFORE, OUTAGE = 6.0, 1.5, 0.5
 MAX_SPEED, MAX_TRAVEL, WINDOW_NS = 1.0, 0.25, 4 * NS
 N_ARM = 3
 LINKFAULT = Path(__file__).parents[1] / "support" / "linkfault.py"
+
+
+def realtime(test):
+    """A realtime test: judged with the chain under SCHED_FIFO, as `--mode realtime` runs
+    it where allowed; skipped where FIFO is refused, not run at normal priority, where
+    a busy machine makes the drive brake for no fault of the link (docs/faults.md)."""
+    return pytest.mark.realtime(pytest.mark.skipif(
+        bool(fifo_refused()), reason=f"the realtime graph's chain needs SCHED_FIFO: "
+        f"{fifo_refused()}")(test))
 
 
 def _scenario(tmp, mode: str, *extra: str):
@@ -94,7 +101,7 @@ def _trip(bag, since_ns: int) -> tuple[int, int]:
                if int(v.get("drive_fault_at_ns") or -1) >= since_ns)
 
 
-@pytest.mark.realtime
+@realtime
 def test_the_scenario_ran_to_its_end(run):
     result, _, code, log = run
     assert "error" not in result, (result, log)
@@ -103,7 +110,7 @@ def test_the_scenario_ran_to_its_end(run):
     assert code == 0, log
 
 
-@pytest.mark.realtime
+@realtime
 def test_with_the_link_down_the_drive_brakes_the_arm_on_its_own(run):
     result, bag, _, _ = run
     held = result["swing_up"].get("success") and "hold" in result
@@ -128,7 +135,7 @@ def test_with_the_link_down_the_drive_brakes_the_arm_on_its_own(run):
     assert travel.max() <= MAX_TRAVEL
 
 
-@pytest.mark.realtime
+@realtime
 def test_the_drive_fault_is_reported_within_50_ms_of_the_last_command(run):
     result, bag, _, _ = run
     last_command, tripped = _trip(bag, result["link_down_sim_ns"])
@@ -144,7 +151,7 @@ def _statuses(bag, name):
             for s in m.status if s.name == name]
 
 
-@pytest.mark.realtime
+@realtime
 def test_after_the_link_is_back_and_reset_a_new_swing_up_succeeds(run):
     result, _, _, _ = run
     assert result["reset"]["success"], result["reset"]

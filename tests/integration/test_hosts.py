@@ -4,19 +4,16 @@ and that they are always removed: after an exception, on SIGINT and SIGTERM of
 
 from __future__ import annotations
 
-import os
-import shutil
 import signal
 import subprocess
 import sys
 
 import pytest
+from capabilities import netns_refused
 from splitgraph import BIN, root_links, root_routes
 from twokpi_bringup import hosts as netns
 
-pytestmark = pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
-                                reason="network namespaces need root and iproute2 "
-                                       "(CI runs as root)")
+pytestmark = pytest.mark.skipif(bool(netns_refused()), reason=netns_refused())
 
 PORT = 40213
 #: Receives datagrams on the control host's address and prints each, one per line.

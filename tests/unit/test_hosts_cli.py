@@ -32,19 +32,29 @@ def test_every_node_of_the_graph_has_a_host_the_simulator_and_derivator_on_the_r
     assert {n for n, h in netns.PLACEMENT.items() if h == netns.ROBOT} == {"sim", "derivator"}
 
 
+#: /proc/self/status of a process without CAP_NET_ADMIN (bit 12), CAP_SYS_ADMIN kept.
+NO_NET_ADMIN = f"Name:\tx\nCapEff:\t{(1 << 21) | (1 << 7):016x}\n"
+
+
+def test_the_capabilities_are_read_from_the_effective_mask():
+    caps = netns.effective_capabilities(NO_NET_ADMIN)
+    assert caps >> 21 & 1 and not caps >> 12 & 1
+
+
 @pytest.mark.parametrize("command", [["up"], ["exec", "control", "--", "true"], ["clean"]])
-def test_twokpi_hosts_refuses_without_root_in_one_line(monkeypatch, capsys, command):
-    monkeypatch.setattr(netns.os, "geteuid", lambda: 1000)
+def test_twokpi_hosts_refuses_without_the_capability_in_one_line(monkeypatch, capsys, command):
+    monkeypatch.setattr(netns, "effective_capabilities", lambda: 1 << 21)
+    monkeypatch.setattr(netns.shutil, "which", lambda _: "/usr/sbin/ip")
     assert netns.main(command) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "need root" in err
+    assert err.count("\n") == 1 and "need CAP_NET_ADMIN" in err and "sudo" in err
 
 
-def test_twokpi_graph_hosts_refuses_without_root_in_one_line(monkeypatch, capsys):
-    monkeypatch.setattr(netns.os, "geteuid", lambda: 1000)
+def test_twokpi_graph_hosts_refuses_without_ip_in_one_line(monkeypatch, capsys):
+    monkeypatch.setattr(netns.shutil, "which", lambda _: None)
     assert graph.main(["--hosts"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "need root" in err
+    assert err.count("\n") == 1 and "`ip` command (iproute2) is missing" in err
 
 
 def test_a_process_group_runs_on_one_host():

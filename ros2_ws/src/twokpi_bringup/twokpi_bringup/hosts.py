@@ -55,11 +55,43 @@ class HostsError(RuntimeError):
     """Why the hosts cannot be made or used, in one line for the user."""
 
 
-def require_root() -> None:
-    if os.geteuid() != 0:
-        raise HostsError("network namespaces need root: run it with sudo (CI runs as root)")
+#: The capabilities (linux/capability.h) that making the hosts takes: the namespaces and
+#: their mount points under /run/netns, and the veth link in them.
+NEEDED_CAPABILITIES = {"CAP_SYS_ADMIN": 21, "CAP_NET_ADMIN": 12}
+#: Run in a child: whether the kernel lets this process make a network namespace (a
+#: container can hold the capabilities and still refuse it, by seccomp or user namespace).
+_UNSHARE = ("import ctypes, os, sys; libc = ctypes.CDLL(None, use_errno=True); "
+            "failed = libc.unshare(0x40000000); "  # CLONE_NEWNET
+            "print(os.strerror(ctypes.get_errno()) if failed else ''); sys.exit(bool(failed))")
+
+
+def effective_capabilities(status: str | None = None) -> int:
+    """The CapEff mask of this process (/proc/self/status)."""
+    status = Path("/proc/self/status").read_text() if status is None else status
+    line = next(line for line in status.splitlines() if line.startswith("CapEff:"))
+    return int(line.split()[1], 16)
+
+
+def netns_refused() -> str:
+    """'' if this process can make the hosts, else why not, in one line."""
     if shutil.which("ip") is None:
-        raise HostsError("the `ip` command (iproute2) is missing")
+        return "the `ip` command (iproute2) is missing"
+    caps = effective_capabilities()
+    missing = [name for name, bit in NEEDED_CAPABILITIES.items() if not caps >> bit & 1]
+    if missing:
+        return (f"network namespaces need {' and '.join(missing)}, which this process "
+                "lacks: run it with sudo (a container must grant them too)")
+    probe = subprocess.run([sys.executable, "-c", _UNSHARE], capture_output=True, text=True)
+    if probe.returncode:
+        return f"this system refuses a new network namespace: {probe.stdout.strip()}"
+    return ""
+
+
+def require_netns() -> None:
+    """HostsError saying why if the hosts cannot be made here (netns_refused)."""
+    refused = netns_refused()
+    if refused:
+        raise HostsError(refused)
 
 
 def _ip(*args: str) -> str:
@@ -113,7 +145,7 @@ class Hosts:
         return all((NETNS_DIR / self.netns(h)).exists() for h in HOSTS)
 
     def create(self) -> None:
-        require_root()
+        require_netns()
         clean_stale()
         self.created = True  # from here on, destroy() undoes whatever was made
         try:
@@ -235,7 +267,7 @@ def run_graph_on_hosts(argv: list[str]) -> int:
     """twokpi-graph --hosts: make the hosts, run the graph from the control host (its
     readiness probe has to see both), forward Ctrl-C/SIGTERM, remove the hosts."""
     try:
-        require_root()
+        require_netns()
     except HostsError as err:
         print(f"twokpi-graph: {err}", file=sys.stderr)
         return 2
@@ -280,7 +312,7 @@ def main(argv=None) -> int:
     args = parse_args(argv[:split])
     args.cmd = argv[split + 1:]
     try:
-        require_root()
+        require_netns()
         if args.command == "exec":
             if not args.cmd:
                 raise HostsError("exec: no command given (twokpi-hosts exec HOST -- CMD ...)")
