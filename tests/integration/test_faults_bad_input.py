@@ -181,8 +181,11 @@ def test_joint_controller_never_uses_a_bad_joint_state(rig):
         [T0 + k * PERIOD for k in range(len(cases) + 1)], "/joint_efforts",
         before=lambda t: [("/joint_velocity_setpoint", _sp(t), lambda: t in jc.instants.setpoints)],
         good=lambda t: [("/joint_states", _js(t), None)])
-    for effort, (code, _) in zip(efforts[2:], cases[1:]):
-        np.testing.assert_array_equal(effort.effort, efforts[1].effort, err_msg=code)
+    # Every bad instant against the clean first one (the same good inputs, a stateless
+    # loop): a bad joint state used would show in its instant's torques.
+    assert len(efforts) == len(cases) + 1
+    for effort, (code, _) in zip(efforts[1:], cases):
+        np.testing.assert_array_equal(effort.effort, efforts[0].effort, err_msg=code)
     assert jc.guard_states.rejected == counts_of(cases)
     assert not jc.instants.stop.engaged
     rig.wait_rejected("joint_controller", {"/joint_states names": 2})

@@ -13,6 +13,11 @@ SIGSTOP (the joint controller's for STOP_TIME only, then SIGCONT: the drive stay
 until /reset, after which a swing-up succeeds), then SIGKILL (the graph respawns the
 node; for the derivator: the fallen pendulum is damped to idle_down and a swing-up
 succeeds).
+
+Every manoeuvre is judged on its first try, and the drive is never released behind the
+test's back: the only /reset is the one the joint controller's freeze asks for, and every
+drive trip of the run must be one a fault of the joint controller made. A trip at any
+other time (a deadline missed by the live chain) fails the run, saying when.
 """
 
 from __future__ import annotations
@@ -45,19 +50,18 @@ GRAPH = Path(sys.executable).parent / "twokpi-graph"
 EXECUTABLES = {"joint_controller": "twokpi-joint-controller",
                "pendulum_controller": "twokpi-pendulum-controller",
                "derivator": "twokpi-derivator", "planner": "twokpi-planner"}
+#: The held arm's limits in the window. Speed: the README's 1 rad/s (0.49 rad/s at most
+#: measured, the pendulum's pull on the held arm: docs/faults.md). Travel: the arm is
+#: stopped within 48 ms of the fault and then held, which allows a few hundredths of a
+#: radian (0.030 rad at most measured, 0.025 with both cores busy); 0.06 rad is twice
+#: that, where the README's 0.25 rad would let an arm that drifts on pass.
 HELD_SPEED = 1.0            # rad/s
-MAX_DISPLACEMENT = 0.25     # rad
+MAX_DISPLACEMENT = 0.06     # rad
 FAULT_WINDOW = 4 * NS       # judged after the fault
 REPORTED_WITHIN = 50_000_000  # sim ns from the fault to its report
 STOP_TIME = 1.0             # wall s the joint controller is frozen before SIGCONT
 HOLD = 6.0                  # s upright planned: the fault and its window fall inside
 FAULT_AFTER = 1.0           # s into the hold
-#: Tries of the set-up manoeuvres (a swing-up, a hold upright before the fault): should
-#: a live graph still miss its deadlines (another real-time load on the machine), stop
-#: the arm and abort the manoeuvre before any fault is made, the graph recovers
-#: (/reset, idle_down) and the manoeuvre is tried again; the tries are printed. The
-#: faults themselves are judged on the first try.
-ATTEMPTS = 3
 MODEL = load_robot_model()
 
 
@@ -70,43 +74,45 @@ class Scenario(Run):
         super().__init__(context)
         self.graph, self.node = graph, node
         self.faults: dict[str, dict] = {}
-        self.setup_failures: list[str] = []
-        self.resets: list[str] = []  # answers of /reset while recovering
+        self.resets: list[str] = []  # answers of the /reset the test asked for
 
     def hold_upright(self) -> int:
-        """Plan a long hold upright (the pendulum is upright, or is swung up first) and
-        wait until the time to fault; that time (sim ns)."""
-        for _ in range(ATTEMPTS):
-            swing = self.swing("hold_up", hold_time=HOLD)
-            if swing.response.success:
-                at = stamp_to_ns(swing.response.start_time) + int(FAULT_AFTER * NS)
-                self.spin_until(lambda: self.probe.now_ns >= at or swing.aborted,
-                                what="the hold upright")
-                if not swing.aborted:
-                    self.hold = swing
-                    return at
-            self.setup_failures.append(swing.aborted or swing.response.message)
-            self.recover()
-            if self.probe.mode == "idle_down":
-                self.swing_up()
-        raise AssertionError(f"no hold upright in {ATTEMPTS} tries: {self.setup_failures}")
+        """Plan a long hold upright (the pendulum is upright) and wait until the time to
+        fault; that time (sim ns)."""
+        swing = self.swing("hold_up", hold_time=HOLD)
+        assert swing.response.success, f"hold_up refused: {self._why(swing.response.message)}"
+        at = stamp_to_ns(swing.response.start_time) + int(FAULT_AFTER * NS)
+        self.spin_until(lambda: self.probe.now_ns >= at or swing.aborted,
+                        what="the hold upright")
+        assert not swing.aborted, f"hold_up aborted before the fault: {self._why(swing.aborted)}"
+        self.hold = swing
+        return at
 
     def swing_up(self) -> dict:
-        """Swing up (the pendulum hangs at rest), tried again after a recovery; the
-        outcome of the last try, which left the pendulum upright."""
-        for _ in range(ATTEMPTS):
-            out = self.swing_up_succeeds()
-            if not out["success"]:
-                self.setup_failures.append(out.get("message") or str(out))
-            self.recover()
-            if self.probe.mode == "idle_up":
-                return out
-        raise AssertionError(f"no swing-up in {ATTEMPTS} tries: {self.setup_failures}")
+        """Swing up (the pendulum hangs at rest); the outcome, the pendulum left upright."""
+        out = self.swing_up_succeeds()
+        assert out["success"], f"swing-up failed: {self._why(out.get('message') or out)}"
+        self._until(lambda: self.probe.mode in ("idle_up", "idle_down"),
+                    "idle after the swing-up")
+        assert self.probe.mode == "idle_up", f"fell after the swing-up: {self._why('')}"
+        return out
 
-    def recover(self) -> None:
-        """After a manoeuvre (aborted by the load?): the pendulum controller idle,
-        upright or back to hanging."""
-        self._until(lambda: self.probe.mode in ("idle_down", "idle_up"), "idle")
+    def reset(self):
+        """/reset, asked by the test (the drive braked by the joint controller's freeze)."""
+        answer = self.call("/reset")
+        self.resets.append(answer.message)
+        return answer
+
+    def drive_trips(self) -> list[int]:
+        """Sim times of every drive trip of the run, from the simulator's own record."""
+        return sorted({int(s.values.get("drive_fault_at_ns", -1)) for s in self.probe.statuses
+                       if s.name == "sim"} - {-1})
+
+    def _why(self, what) -> str:
+        """`what`, and the drive trips so far: a trip the test did not make is the cause
+        to look for (the live chain missing its deadlines)."""
+        return f"{what}; drive trips at {self.drive_trips()} ns, faults made at " \
+               f"{[f['t'] for f in self.faults.values()]} ns"
 
     def back_to_idle(self, since: int) -> None:
         """The pendulum damped back to idle_down after the fault at `since`."""
@@ -114,15 +120,10 @@ class Scenario(Run):
                     self.probe.modes[-1][0] > since, "idle_down after the fault")
 
     def _until(self, condition, what: str) -> None:
-        """Spin until `condition`, releasing the drive whenever it is faulted (tripped
-        by the fault, or again by a loaded machine's late commands)."""
-        deadline = time.monotonic() + 120.0
-        while not condition():
-            assert time.monotonic() < deadline, f"no {what}: {self.setup_failures}"
-            if self.probe.latest("sim").get("drive_fault"):
-                self.resets.append(self.call("/reset").message)
-            until = time.monotonic() + 2.0
-            self.spin_until(lambda: condition() or time.monotonic() >= until, what=what)
+        try:
+            self.spin_until(condition, what=what)
+        except AssertionError as err:
+            raise AssertionError(self._why(err)) from None
 
     def fault(self, sig: int) -> dict:
         pid = _child_pid(self.graph, self.node)
@@ -242,9 +243,8 @@ def scenario(request, tmp_path_factory):
         s.graph_output = "".join(lines)
         log = tmp_path_factory.mktemp("graph") / f"{node}.log"
         log.write_text(s.graph_output)
-        print(f"{node}: set-up manoeuvres failed by the load and tried again: "
-              f"{s.setup_failures}; /reset while recovering: {s.resets}; load average "
-              f"{os.getloadavg()}; graph log {log}")
+        print(f"{node}: /reset asked {s.resets}; drive trips at {s.drive_trips()} ns; "
+              f"load average {os.getloadavg()}; graph log {log}")
     yield s
     context.try_shutdown()
 
@@ -267,8 +267,8 @@ def _fault_after(self, sig) -> dict:
         out["hold"] = self.hold.summary()
         return out
     if self.node == "joint_controller":
-        out["braked_until_reset"] = bool(self.probe.latest("sim").get("drive_fault"))
-        out["reset"] = self.call("/reset")
+        out["braked_until_reset"] = self.probe.latest("sim").get("drive_fault") == "True"
+        out["reset"] = self.reset()
         print(f"joint_controller: /reset after the freeze: {out['reset'].message}")
     self.back_to_idle(out["t"])
     out["swing_up"] = self.swing_up()
@@ -314,7 +314,21 @@ def test_recovery_after_the_freeze_and_a_new_swing_up(scenario):
     assert out["swing_up"]["success"], out["swing_up"].get("message")
 
 
+@pytest.mark.parametrize("scenario", ["derivator"], indirect=True)  # the others: no recovery
 def test_respawned_derivator_the_pendulum_is_damped_and_a_swing_up_succeeds(scenario):
-    if scenario.node == "derivator":
-        out = scenario.kill_fault
-        assert out["swing_up"]["success"], out["swing_up"].get("message")
+    out = scenario.kill_fault
+    assert out["swing_up"]["success"], out["swing_up"].get("message")
+
+
+def test_the_drive_tripped_only_for_the_faults_of_the_joint_controller(scenario):
+    """No trip but one per fault of the joint controller (its freeze, its death), in that
+    fault's window; the one /reset asked for, after the freeze, released the drive."""
+    trips = scenario.drive_trips()
+    if scenario.node != "joint_controller":
+        assert trips == [] and scenario.resets == [], scenario._why("")
+        return
+    windows = [(f["t"] - REPORTED_WITHIN, f["t"] + FAULT_WINDOW)
+               for f in scenario.faults.values()]
+    assert [sum(a <= t <= b for t in trips) for a, b in windows] == [1, 1], scenario._why("")
+    assert len(trips) == 2, scenario._why("")
+    assert len(scenario.resets) == 1 and scenario.stop_fault["reset"].success

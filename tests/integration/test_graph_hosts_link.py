@@ -30,8 +30,11 @@ pytestmark = [
 ]
 
 HOLD, BEFORE, OUTAGE = 6.0, 1.5, 0.5
-#: The limits of the faults issue, in the WINDOW after the fault.
-MAX_SPEED, MAX_TRAVEL, WINDOW_NS = 1.0, 0.25, 4 * NS
+#: The arm's limits in the WINDOW after the drive's trip: the brakes close at the trip, so
+#: it barely moves (docs/multi-host.md: peak 0.197 rad/s, the hold's own motion at the
+#: trip, and 0.005 rad of travel); twice and four times that, where the faults issue's
+#: 1 rad/s and 0.25 rad would let a drive that never braked pass.
+MAX_SPEED, MAX_TRAVEL, WINDOW_NS = 0.4, 0.02, 4 * NS
 N_ARM = 3
 LINKFAULT = Path(__file__).parents[1] / "support" / "linkfault.py"
 
@@ -81,6 +84,7 @@ def test_lockstep_the_simulator_waits_out_the_outage_and_the_hold_goes_on(lockst
     assert result["hold"]["success"], result["hold"]
     stamps = sorted(stamp_to_ns(m.header.stamp) for m in _read(bag, "/encoders"))
     assert stamps == list(range(0, stamps[-1] + 1, 4_000_000))
+    assert _trips(bag) == []  # 0.5 s is well within lockstep_timeout (5 s wall)
     assert code == 0, log
 
 
@@ -89,6 +93,11 @@ def _read(bag, topic):
 
     return [m.ros_msg for m in read_ros2_messages(str(next(bag.glob("*.mcap"))),
                                                   topics=[topic])]
+
+
+def _trips(bag) -> list[int]:
+    """Sim times of every drive trip of the run, from the simulator's own record."""
+    return sorted({int(v.get("drive_fault_at_ns") or -1) for v in _statuses(bag, "sim")} - {-1})
 
 
 def _trip(bag, since_ns: int) -> tuple[int, int]:
@@ -103,11 +112,20 @@ def _trip(bag, since_ns: int) -> tuple[int, int]:
 
 @realtime
 def test_the_scenario_ran_to_its_end(run):
-    result, _, code, log = run
+    result, bag, code, log = run
     assert "error" not in result, (result, log)
-    assert result["swing_up"]["success"], result["swing_up"]
+    assert result["swing_up"]["success"], (result["swing_up"], _trips(bag))
     assert result["outage_wall_s"] >= OUTAGE
     assert code == 0, log
+
+
+@realtime
+def test_the_drive_tripped_once_for_the_outage_and_never_before(run):
+    result, bag, _, _ = run
+    trips = _trips(bag)
+    print(f"drive trips at {trips} ns; link down at {result.get('link_down_sim_ns')} ns")
+    # (the probe's link-down time is a lower bound of the true one, which the trip follows)
+    assert len(trips) == 1 and trips[0] > result["link_down_sim_ns"], trips
 
 
 @realtime

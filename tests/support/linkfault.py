@@ -58,25 +58,11 @@ def main() -> int:
         spin_until(future.done, 30.0, "an answer from /reset")
         return future.result()
 
-    def swing_up_from_idle() -> dict:
-        """swing_up; if refused for a drive fault (a real-time graph on a loaded machine
-        can trip its drive during start-up, before the scenario), /reset and again."""
-        for _ in range(3):
-            outcome = swing("swing_up").summary()
-            if not (outcome.get("refused") and "drive fault" in outcome["message"]):
-                return outcome
-            t_reset = probe.now_ns
-            out.setdefault("resets_before", []).append(reset().message)
-            try:  # (the drive may trip again meanwhile: then reset again)
-                spin_until(lambda: probe.mode == "idle_down" and probe.modes[-1][0] > t_reset,
-                           60.0, "idle_down after the reset")
-            except TimeoutError:
-                continue
-        return outcome
-
     out: dict = {}
     try:
-        out["swing_up"] = swing_up_from_idle()
+        # Judged as it comes: a drive that trips before the scenario (a deadline missed
+        # at start-up) refuses this, and the test says so; it is not reset and retried.
+        out["swing_up"] = swing("swing_up").summary()
         holding = SwingClient(context=context, settle_time=1.0)
         executor.add_node(holding)
         spin_until(holding.client.service_is_ready, 60.0, "/plan")
