@@ -119,11 +119,20 @@ class Scenario(Run):
         self._until(lambda: self.probe.mode == "idle_down" and
                     self.probe.modes[-1][0] > since, "idle_down after the fault")
 
+    def unexpected_trips(self) -> list[int]:
+        """The drive trips that no fault of the joint controller made (in its window)."""
+        windows = [(f["t"] - REPORTED_WITHIN, f["t"] + FAULT_WINDOW)
+                   for f in self.faults.values()] if self.node == "joint_controller" else []
+        return [t for t in self.drive_trips() if not any(a <= t <= b for a, b in windows)]
+
     def _until(self, condition, what: str) -> None:
+        """Spin until `condition`; at once an AssertionError if the drive trips for no
+        fault of the test's (nothing releases it: the run would only wait out its time)."""
         try:
-            self.spin_until(condition, what=what)
+            self.spin_until(lambda: condition() or self.unexpected_trips(), what=what)
         except AssertionError as err:
             raise AssertionError(self._why(err)) from None
+        assert not self.unexpected_trips(), self._why(f"the drive tripped waiting for {what}")
 
     def fault(self, sig: int) -> dict:
         pid = _child_pid(self.graph, self.node)
@@ -267,7 +276,7 @@ def _fault_after(self, sig) -> dict:
         out["hold"] = self.hold.summary()
         return out
     if self.node == "joint_controller":
-        out["braked_until_reset"] = self.probe.latest("sim").get("drive_fault") == "True"
+        out["braked_until_reset"] = bool(self.probe.latest("sim").get("drive_fault"))  # its reason
         out["reset"] = self.reset()
         print(f"joint_controller: /reset after the freeze: {out['reset'].message}")
     self.back_to_idle(out["t"])
@@ -323,12 +332,11 @@ def test_respawned_derivator_the_pendulum_is_damped_and_a_swing_up_succeeds(scen
 def test_the_drive_tripped_only_for_the_faults_of_the_joint_controller(scenario):
     """No trip but one per fault of the joint controller (its freeze, its death), in that
     fault's window; the one /reset asked for, after the freeze, released the drive."""
-    trips = scenario.drive_trips()
+    assert scenario.unexpected_trips() == [], scenario._why("")
     if scenario.node != "joint_controller":
-        assert trips == [] and scenario.resets == [], scenario._why("")
+        assert scenario.drive_trips() == [] and scenario.resets == [], scenario._why("")
         return
-    windows = [(f["t"] - REPORTED_WITHIN, f["t"] + FAULT_WINDOW)
-               for f in scenario.faults.values()]
-    assert [sum(a <= t <= b for t in trips) for a, b in windows] == [1, 1], scenario._why("")
-    assert len(trips) == 2, scenario._why("")
+    trips = scenario.drive_trips()
+    assert [sum(f["t"] - REPORTED_WITHIN <= t <= f["t"] + FAULT_WINDOW for t in trips)
+            for f in scenario.faults.values()] == [1, 1], scenario._why("")
     assert len(scenario.resets) == 1 and scenario.stop_fault["reset"].success

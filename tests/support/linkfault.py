@@ -63,6 +63,8 @@ def main() -> int:
         # Judged as it comes: a drive that trips before the scenario (a deadline missed
         # at start-up) refuses this, and the test says so; it is not reset and retried.
         out["swing_up"] = swing("swing_up").summary()
+        if not out["swing_up"].get("success"):
+            raise AssertionError(f"the swing-up before the outage failed: {out['swing_up']}")
         holding = SwingClient(context=context, settle_time=1.0)
         executor.add_node(holding)
         spin_until(holding.client.service_is_ready, 60.0, "/plan")
