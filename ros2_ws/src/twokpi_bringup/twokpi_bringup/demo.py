@@ -17,6 +17,7 @@ from pathlib import Path
 
 from twokpi.rosenv import apply_ros_defaults
 
+from twokpi_bringup.dds import use_graph_profile
 from twokpi_bringup.domain import open_graph_domain, take_domain
 from twokpi_bringup.graph import Graph
 from twokpi_bringup.supervise import fail_if_dead
@@ -38,6 +39,7 @@ def parse_args(argv):
 def main(argv=None) -> int:
     apply_ros_defaults()
     args = parse_args(sys.argv[1:] if argv is None else argv)
+    use_graph_profile()
     domain_id, _lock = take_domain("twokpi-demo")  # the lock lives as long as the demo
     from twokpi.cli.swing import format_summary, run_swing
 

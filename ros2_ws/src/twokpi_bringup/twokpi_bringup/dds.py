@@ -1,0 +1,59 @@
+"""The Fast DDS profile a graph's processes start with, so that discovery takes a
+fraction of a second instead of a few.
+
+Measured with `twokpi-graph --verbose` on 2 cores: of five nodes built within 0.2 s of
+each other, two or three appeared to the graph 2.5 s after the others, at Fast DDS's
+periodic events (3 s apart by default). Two settings bring every node in within the
+start's noise (all seen 2.2 to 3.1 s after exec, ready 3.4 to 4.3 s, against 5 to 6 s):
+- every participant announces itself every 0.2 s (leaseAnnouncement; default 3 s), so
+  that one whose first announcements were missed is found at the next;
+- the writer of `ros_discovery_info` (which node has which entities: what the graph view
+  and node names are made of) sends its heartbeat every 0.1 s (default 3 s), so that a
+  reader that matched it after its last sample asks for it at once.
+The control chain's topics keep Fast DDS's defaults. A profiles file the user chose
+(FASTRTPS_DEFAULT_PROFILES_FILE or FASTDDS_DEFAULT_PROFILES_FILE) is used instead,
+untouched; discovery's range (ROS_AUTOMATIC_DISCOVERY_RANGE) is not changed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from collections.abc import MutableMapping
+from pathlib import Path
+
+PROFILES_ENV = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="twokpi_graph" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseAnnouncement><sec>0</sec><nanosec>200000000</nanosec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
+  <data_writer profile_name="ros_discovery_info">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
+</profiles>
+"""
+
+
+def use_graph_profile(env: MutableMapping[str, str] = os.environ) -> str | None:
+    """Point `env` (before rclpy starts; the nodes inherit it) at PROFILE; the file's
+    path, or None where the user's own profiles file is set."""
+    if any(env.get(name) for name in PROFILES_ENV):
+        return None
+    digest = hashlib.sha256(PROFILE.encode()).hexdigest()[:12]
+    path = Path(tempfile.gettempdir()) / f"twokpi-fastdds-{digest}.xml"
+    if not path.exists():  # named by its content: written once, read by every graph
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(PROFILE)
+        tmp.replace(path)
+    env[PROFILES_ENV[0]] = str(path)
+    return str(path)
