@@ -14,28 +14,38 @@ is delivered once it is back). Relies on the simulated drive's command watchdog 
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from capabilities import fifo_refused, netns_refused
 from splitgraph import SplitGraph
 from twokpi.nodes.convert import NS, stamp_to_ns
 from twokpi_bringup import hosts as netns
 
 pytestmark = [
     pytest.mark.ros, pytest.mark.slow,
-    pytest.mark.skipif(os.geteuid() != 0 or shutil.which("ip") is None,
-                       reason="network namespaces need root and iproute2 (CI runs as root)"),
+    pytest.mark.skipif(bool(netns_refused()), reason=netns_refused()),
 ]
 
 HOLD, BEFORE, OUTAGE = 6.0, 1.5, 0.5
-#: The limits of the faults issue, in the WINDOW after the fault.
-MAX_SPEED, MAX_TRAVEL, WINDOW_NS = 1.0, 0.25, 4 * NS
+#: The arm's limits in the WINDOW after the drive's trip: the brakes close at the trip, so
+#: it barely moves (docs/multi-host.md: peak 0.197 rad/s, the hold's own motion at the
+#: trip, and 0.005 rad of travel); twice and four times that, where the faults issue's
+#: 1 rad/s and 0.25 rad would let a drive that never braked pass.
+MAX_SPEED, MAX_TRAVEL, WINDOW_NS = 0.4, 0.02, 4 * NS
 N_ARM = 3
 LINKFAULT = Path(__file__).parents[1] / "support" / "linkfault.py"
+
+
+def realtime(test):
+    """A realtime test: judged with the chain under SCHED_FIFO, as `--mode realtime` runs
+    it where allowed; skipped where FIFO is refused, not run at normal priority, where
+    a busy machine makes the drive brake for no fault of the link (docs/faults.md)."""
+    return pytest.mark.realtime(pytest.mark.skipif(
+        bool(fifo_refused()), reason=f"the realtime graph's chain needs SCHED_FIFO: "
+        f"{fifo_refused()}")(test))
 
 
 def _scenario(tmp, mode: str, *extra: str):
@@ -74,6 +84,7 @@ def test_lockstep_the_simulator_waits_out_the_outage_and_the_hold_goes_on(lockst
     assert result["hold"]["success"], result["hold"]
     stamps = sorted(stamp_to_ns(m.header.stamp) for m in _read(bag, "/encoders"))
     assert stamps == list(range(0, stamps[-1] + 1, 4_000_000))
+    assert _trips(bag) == []  # 0.5 s is well within lockstep_timeout (5 s wall)
     assert code == 0, log
 
 
@@ -82,6 +93,11 @@ def _read(bag, topic):
 
     return [m.ros_msg for m in read_ros2_messages(str(next(bag.glob("*.mcap"))),
                                                   topics=[topic])]
+
+
+def _trips(bag) -> list[int]:
+    """Sim times of every drive trip of the run, from the simulator's own record."""
+    return sorted({int(v.get("drive_fault_at_ns") or -1) for v in _statuses(bag, "sim")} - {-1})
 
 
 def _trip(bag, since_ns: int) -> tuple[int, int]:
@@ -94,16 +110,25 @@ def _trip(bag, since_ns: int) -> tuple[int, int]:
                if int(v.get("drive_fault_at_ns") or -1) >= since_ns)
 
 
-@pytest.mark.realtime
+@realtime
 def test_the_scenario_ran_to_its_end(run):
-    result, _, code, log = run
+    result, bag, code, log = run
     assert "error" not in result, (result, log)
-    assert result["swing_up"]["success"], result["swing_up"]
+    assert result["swing_up"]["success"], (result["swing_up"], _trips(bag))
     assert result["outage_wall_s"] >= OUTAGE
     assert code == 0, log
 
 
-@pytest.mark.realtime
+@realtime
+def test_the_drive_tripped_once_for_the_outage_and_never_before(run):
+    result, bag, _, _ = run
+    trips = _trips(bag)
+    print(f"drive trips at {trips} ns; link down at {result.get('link_down_sim_ns')} ns")
+    # (the probe's link-down time is a lower bound of the true one, which the trip follows)
+    assert len(trips) == 1 and trips[0] > result["link_down_sim_ns"], trips
+
+
+@realtime
 def test_with_the_link_down_the_drive_brakes_the_arm_on_its_own(run):
     result, bag, _, _ = run
     held = result["swing_up"].get("success") and "hold" in result
@@ -128,7 +153,7 @@ def test_with_the_link_down_the_drive_brakes_the_arm_on_its_own(run):
     assert travel.max() <= MAX_TRAVEL
 
 
-@pytest.mark.realtime
+@realtime
 def test_the_drive_fault_is_reported_within_50_ms_of_the_last_command(run):
     result, bag, _, _ = run
     last_command, tripped = _trip(bag, result["link_down_sim_ns"])
@@ -144,7 +169,7 @@ def _statuses(bag, name):
             for s in m.status if s.name == name]
 
 
-@pytest.mark.realtime
+@realtime
 def test_after_the_link_is_back_and_reset_a_new_swing_up_succeeds(run):
     result, _, _, _ = run
     assert result["reset"]["success"], result["reset"]
