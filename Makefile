@@ -10,7 +10,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 test-realtime: setup
 	@$(BIN)/python -m pytest -m realtime $(PYTEST_ARGS)
 
-.PHONY: setup demo test test-realtime bench bench-smoke lock clean
+.PHONY: setup demo test test-realtime test-docker bench bench-smoke lock clean
 
 setup:
 	@scripts/bootstrap.sh
@@ -20,6 +20,10 @@ demo: setup
 
 test: setup
 	@$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+# The image built without a registry and the compose graph run (docker/README.md).
+test-docker: setup
+	@scripts/docker-test.sh $(PYTEST_ARGS)
 
 bench: setup
 	@$(BIN)/python bench/run_all.py

@@ -23,7 +23,6 @@ from twokpi.nodes.realtime import FIFO_ENV, fifo_priority
 from twokpi_bringup.graph import chain_priority
 
 
-
 def main(argv: list[str]) -> int:
     if not argv:
         print("chain.py: usage: chain.py COMMAND...", file=sys.stderr)

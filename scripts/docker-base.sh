@@ -64,7 +64,7 @@ build() {
   "$docker" import --change "LABEL $LABEL=$RECIPE" --change 'CMD ["python3"]' \
     --change 'ENV LANG=C.UTF-8' "$tar" "$tag" > /dev/null
   rm -f "$tar" "$tar.log"
-  say "$tag: $("$docker" image inspect -f '{{.Size}}' "$tag" | numfmt --to=si)B"
+  say "$tag: $("$docker" image inspect -f '{{.Size}}' "$tag" | numfmt --to=si --round=nearest)B"
 }
 
 build twokpi-base:bookworm "${RUNTIME[@]}"

@@ -47,4 +47,4 @@ if ! DOCKER_BUILDKIT=1 "$docker" build --progress=plain --network host -f docker
   tail -n 25 "$log" >&2
   die "docker build failed (above: the end of $log)"
 fi
-say "twokpi:$tag built in $((SECONDS - start)) s: $("$docker" image inspect -f '{{.Size}}' "twokpi:$tag" | numfmt --to=si)B"
+say "twokpi:$tag built in $((SECONDS - start)) s: $("$docker" image inspect -f '{{.Size}}' "twokpi:$tag" | numfmt --to=si --round=nearest)B"
