@@ -4,7 +4,7 @@
 
 Exit 0 if some process runs a console script whose name starts with PREFIX and is not a
 zombie, stopped or dead; exit 1 otherwise. It reads /proc only: no DDS participant, no
-venv start-up (it runs with the base image's python, outside the venv): a few tens of ms.
+site-packages (the image runs it with `python3 -S`): a few tens of ms.
 
 Only argv[0] and argv[1] are looked at: a console script runs as
 `<venv>/bin/python <venv>/bin/twokpi-sim ...` (its shebang), and argv[0] covers a direct
