@@ -40,6 +40,9 @@ x-environment: &environment
 
 x-twokpi: &twokpi
   image: twokpi:${TWOKPI_TAG:-local}
+  # Built by scripts/docker-build.sh, never pulled (Compose v2; v1 ignores this and
+  # tries the registry when the image is missing, so build first).
+  pull_policy: never
   init: true                  # PID 1 forwards SIGTERM to the node and reaps children
   network_mode: host
   ipc: service:recorder

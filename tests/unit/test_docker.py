@@ -385,6 +385,7 @@ def test_compose_network_and_environment():
     domains, users = set(), set()
     for name, service in compose["services"].items():
         assert service.get("network_mode") == "host", name
+        assert service.get("pull_policy") == "never", name
         assert not service.get("networks") and not service.get("ports"), name
         assert service.get("ipc") == ("shareable" if name == RECORDER[1] else "service:recorder")
         env = environment_of(service)
