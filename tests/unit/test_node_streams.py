@@ -15,7 +15,7 @@ from builtin_interfaces.msg import Time
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from twokpi.core.model import load_robot_model
-from twokpi.nodes.convert import stamp_to_ns
+from twokpi.nodes.convert import joint_state, stamp_to_ns
 from twokpi.nodes.streams import (
     RawInput,
     encoder_arrays,
@@ -33,13 +33,7 @@ GRID = 12_000_000
 
 
 def _js(names, stamp_ns, frame_id, **arrays) -> JointState:
-    msg = JointState()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
-    msg.header.frame_id = frame_id
-    msg.name = list(names)
-    for field, values in arrays.items():
-        setattr(msg, field, [float(v) for v in values])
-    return msg
+    return joint_state(names, stamp_ns, frame_id=frame_id, **arrays)
 
 
 @pytest.fixture

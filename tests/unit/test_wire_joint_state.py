@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
+from twokpi.nodes.convert import joint_state
 from twokpi.wire.joint_state import JointStateWire
 
 NAMES = ["theta1", "theta2", "theta3", "phi1", "phi2"]
@@ -16,13 +17,7 @@ STAMPS = [0, 1, 999_999_999, 1_000_000_000, 1_234_567_890_123, 2**31 * 10**9 - 1
 
 
 def _msg(names, stamp_ns, frame_id="derivator", **arrays) -> JointState:
-    msg = JointState()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
-    msg.header.frame_id = frame_id
-    msg.name = list(names)
-    for field, values in arrays.items():
-        setattr(msg, field, [float(v) for v in values])
-    return msg
+    return joint_state(names, stamp_ns, frame_id=frame_id, **arrays)
 
 
 def _same(a, b) -> bool:
