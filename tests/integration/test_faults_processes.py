@@ -52,6 +52,10 @@ FLOOD = 15
 #: probe's time). Each fault checks that it did.
 HOLD = 6.0
 ROGUE = Path(__file__).parents[1] / "support" / "rogue.py"
+#: Largest |H - H^r| of a swing-up (m): 12.2 mm at most measured (under the flood 12.2,
+#: after the derivator's recovery 10.0; lockstep, so nearly the same on any machine);
+#: 20 mm is that and two thirds, where 50 mm passed a swing-up tracked four times worse.
+SWING_UP_ERROR = 0.02
 
 
 @pytest.fixture(scope="module")
@@ -162,7 +166,7 @@ def test_a_rogue_process_flooding_commands_stalls_and_steers_nothing(run):
           f"real time; {out}")
     assert out["success"], out
     assert out["max_angle_from_up_in_hold_deg"] < 2.0
-    assert out["max_position_error"]["swing_up"] < 0.05
+    assert out["max_position_error"]["swing_up"] < SWING_UP_ERROR
     assert max(out["max_abs_torque"]) < 15.0  # the joint controller's, as in any swing-up
     # Nothing stalled: no lockstep wait ran out, and instants answered without their
     # inputs (after answer_timeout) stay the odd one a loaded machine causes, where a
@@ -238,7 +242,7 @@ def test_restarted_derivator_the_fallen_pendulum_is_damped_and_a_swing_up_succee
     out = run.after.summary()
     print(f"swing-up after the recovery: max |H - H^r| {out['max_position_error']}")
     assert out["success"], out
-    assert out["max_position_error"]["swing_up"] < 0.05
+    assert out["max_position_error"]["swing_up"] < SWING_UP_ERROR
 
 
 def test_emergency_stop_rests_the_arm_and_plans_wait_for_reset(run):

@@ -36,4 +36,6 @@ def test_swing_up_in_one_process_reaches_and_holds_upright(ros_context):
     assert out["success"], out
     assert out["max_angle_from_up_in_hold_deg"] < 2.0
     assert out["final_angle_from_up_deg"] < 2.0
-    assert out["max_position_error"]["swing_up"] < 0.05
+    # 12.1 mm measured (lockstep in one process: deterministic); 20 mm leaves the margin
+    # of test_faults_processes' SWING_UP_ERROR, where 50 mm passed four times worse
+    assert out["max_position_error"]["swing_up"] < 0.02
