@@ -57,7 +57,15 @@ def main(argv=None) -> int:
     from graphlib import period_stats, run_on_graph
 
     groups = benchlib.graph_groups(args)
-    run = run_on_graph("realtime", "swing_up", 0.0, hold, fifo_priority=args.fifo,
+    # A smoke run checks that the script works, not the machine's deadlines: it runs the
+    # chain at twokpi-graph's realtime priority where allowed, so that a busy machine's
+    # late command does not brake the drive and leave nothing to measure.
+    fifo = args.fifo
+    if args.smoke and not fifo:
+        from twokpi_bringup.graph import chain_priority
+
+        fifo = chain_priority(None, "realtime")
+    run = run_on_graph("realtime", "swing_up", 0.0, hold, fifo_priority=fifo,
                        groups=groups, overrides=benchlib.graph_overrides(args))
     swing_end_ns = run.start_ns + int(round(run.outcome.get("duration", 0.0) * 1e9))
     in_hold = run.effort_stamp_ns >= swing_end_ns
@@ -82,7 +90,7 @@ def main(argv=None) -> int:
         "overrides": args.set,
         "processes": sorted(run.cpu), "cpu_per_sim_second": cpu_sim,
         "deadline_run_counts": counts,
-        "scheduling": f"SCHED_FIFO {args.fifo}" if args.fifo else "normal (SCHED_OTHER)",
+        "scheduling": f"SCHED_FIFO {fifo}" if fifo else "normal (SCHED_OTHER)",
         "max_angle_from_up_in_hold_deg": run.outcome.get("max_angle_from_up_in_hold_deg"),
         "sim_per_wall": run.sim_rate(swing_end_ns, run.end_ns),
         "measurement_period_s": {

@@ -19,7 +19,7 @@ from twokpi.nodes.convert import NS
 from twokpi.nodes.health import Health
 from twokpi.nodes.param_schema import DERIVATOR
 from twokpi.nodes.params import declare
-from twokpi.nodes.qos import STREAM
+from twokpi.nodes.qos import CHAIN_INPUT, STREAM
 from twokpi.nodes.runner import parse_node_args, spin_node
 from twokpi.nodes.streams import RawInput, encoder_arrays, encoder_wire, joint_wire
 from twokpi.nodes.validation import InputGuard, check_encoders
@@ -39,7 +39,7 @@ class DerivatorNode(Node):
         self.input = RawInput(self.guard, EncoderState, encoder_arrays(encoder_wire(model)))
         self.pub = self.create_publisher(JointState, "/joint_states", STREAM)
         self.out = joint_wire("/joint_states", model)
-        sub = self.create_subscription(EncoderState, "/encoders", self._on_encoders, STREAM,
+        sub = self.create_subscription(EncoderState, "/encoders", self._on_encoders, CHAIN_INPUT,
                                        raw=True)
         self.health = Health(self, [sub], lambda: {"rejected": self.guard.rejected_total},
                              (self.guard,))

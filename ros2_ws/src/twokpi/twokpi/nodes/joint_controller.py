@@ -58,7 +58,7 @@ from twokpi.nodes.convert import NS, seconds_to_ns, stamp_to_ns
 from twokpi.nodes.health import ERROR, OK, WARN, Health
 from twokpi.nodes.param_schema import JOINT_CONTROLLER
 from twokpi.nodes.params import check_multiple, declare
-from twokpi.nodes.qos import EVENTS, LATCHED, STREAM
+from twokpi.nodes.qos import CHAIN_INPUT, EVENTS, LATCHED, STREAM
 from twokpi.nodes.runner import parse_node_args, spin_node
 from twokpi.nodes.streams import RawInput, encoder_arrays, encoder_wire, joint_arrays, joint_wire
 from twokpi.nodes.validation import (
@@ -124,11 +124,12 @@ class JointControllerNode(Node):
         self.pub_stop = self.create_publisher(Bool, "/emergency_stop/active", LATCHED)
         self.pub_stop.publish(Bool(data=False))
         inputs = [
-            self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM,
+            self.create_subscription(JointState, "/joint_states", self._on_joint_state,
+                                     CHAIN_INPUT,
                                      raw=True),
             self.create_subscription(JointState, "/joint_velocity_setpoint", self._on_setpoint,
-                                     STREAM, raw=True),
-            self.create_subscription(EncoderState, "/encoders", self._on_encoders, STREAM,
+                                     CHAIN_INPUT, raw=True),
+            self.create_subscription(EncoderState, "/encoders", self._on_encoders, CHAIN_INPUT,
                                      raw=True)]
         self.setpoint_sub = inputs[1]
         self.instants.setpoints_matched = lambda: self.setpoint_sub.get_publisher_count() > 0

@@ -50,7 +50,7 @@ from twokpi.nodes.convert import NS, ns_to_stamp, seconds_to_ns
 from twokpi.nodes.health import ERROR, OK, WARN, Health
 from twokpi.nodes.param_schema import PENDULUM_CONTROLLER
 from twokpi.nodes.params import check_multiple, declare
-from twokpi.nodes.qos import EVENTS, LATCHED, STREAM
+from twokpi.nodes.qos import CHAIN_INPUT, EVENTS, LATCHED, STREAM
 from twokpi.nodes.runner import parse_node_args, spin_node
 from twokpi.nodes.streams import RawInput, joint_arrays, joint_wire
 from twokpi.nodes.validation import InputGuard, check_joint_state, check_reference
@@ -102,7 +102,8 @@ class PendulumControllerNode(Node):
         self.pub_state = self.create_publisher(PendulumState, "/pendulum_state", STREAM)
         self.out_setpoint = joint_wire("/joint_velocity_setpoint", self.model)
         self.pub_mode = self.create_publisher(String, "/pendulum_controller/mode", EVENTS)
-        sub = self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM,
+        sub = self.create_subscription(JointState, "/joint_states", self._on_joint_state,
+                                       CHAIN_INPUT,
                                        raw=True)
         self.create_subscription(ReferenceTrajectory, "/reference", self._on_reference,
                                  LATCHED)
