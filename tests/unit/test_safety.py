@@ -234,3 +234,29 @@ def test_rest_law_loses_a_large_swing_that_the_damper_brings_back_to_rest(model)
         assert from_down[log.t > 4.0].max() < 3.0, (angle, from_down[log.t > 4.0].max())
         assert np.abs(log.extra["s"]).max() < 0.35
         assert np.linalg.norm(log.v_set, axis=1).max() <= damper.max_speed + 1e-12
+
+
+def test_damping_set_points_stay_within_the_joints_speed_limits(model):
+    """The damper's Cartesian set-point through the arm's Jacobian at the poses it meets,
+    S swept over its reach around home and the pendulum in every direction: scaled down
+    alike on all joints where one would pass 60 % of its limit, same direction."""
+    from twokpi.core.damping import SPEED_SHARE, within_speed_limits
+    from twokpi.core.kinematics import jacobian_s
+    from twokpi.core.velocity_map import joint_velocity_setpoint
+
+    damper = SwingDamper(model.l_h, model.g)
+    limit = model.velocity_limit[:3]
+    rng = np.random.default_rng(7)
+    scaled = 0
+    for _ in range(2000):
+        q_arm = rng.uniform(model.position_lower[:3], model.position_upper[:3])
+        u = rng.normal(size=3)
+        s = rng.normal(size=3) * 0.3
+        v = damper.setpoint(s + model.l_h * u / np.linalg.norm(u), s, np.zeros(3))
+        asked = joint_velocity_setpoint(jacobian_s(model, q_arm), v, np.zeros(3))
+        bounded = within_speed_limits(asked, limit)
+        assert (np.abs(bounded) <= SPEED_SHARE * limit + 1e-9).all()
+        ratio = bounded / np.where(asked == 0.0, 1.0, asked)
+        assert np.allclose(ratio, ratio[0]) and 0.0 < ratio[0] <= 1.0
+        scaled += ratio[0] < 1.0
+    assert scaled > 0  # some poses do ask for more than the limits allow

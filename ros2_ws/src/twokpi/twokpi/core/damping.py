@@ -27,6 +27,20 @@ import math
 
 import numpy as np
 
+#: Share of each joint's speed limit the damping may ask for. Near the arm's singular
+#: poses J⁺V grows past the joints' limits (18.7 rad/s of θ1 asked once), and the
+#: velocity loop lags and overshoots its set-point; the limit itself is the drive's.
+SPEED_SHARE = 0.6
+
+
+def within_speed_limits(qd_set, limit, share: float = SPEED_SHARE) -> np.ndarray:
+    """Joint set-points scaled down, all joints alike, so that none asks more than
+    `share` of its limit: S moves the same way, more slowly, and the swing's energy
+    still falls (dE/dt keeps its sign when V is scaled by a positive factor)."""
+    qd_set = np.asarray(qd_set, float)
+    ratio = float(np.max(np.abs(qd_set) / (share * np.asarray(limit, float))))
+    return qd_set / ratio if ratio > 1.0 else qd_set
+
 
 class SwingDamper:
     """The Cartesian velocity set-point V of S that damps the swing (see module)."""

@@ -16,7 +16,8 @@ Faults (core/safety.ManeuverSupervisor, judged on measurement stamps):
   the arm to rest;
 - once the arm is at rest and no emergency stop or drive fault is active, "damping"
   (core/damping.SwingDamper: S moved against the swing, from g, l_H and the measured
-  state) takes the swing's energy out, "settling" runs the §5.2 law on the hanging rest
+  state, its joint set-points kept within 60 % of the joints' speed limits) takes the
+  swing's energy out, "settling" runs the §5.2 law on the hanging rest
   until H is back at rest, and the controller is idle ("idle_down"), ready for a plan;
 - joint states stamped more than `stale_after` after the previous ones (the derivator
   died and came back) abort the manoeuvre too (the joint controller stopped the arm
@@ -39,7 +40,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 from twokpi_interfaces.msg import PendulumState, ReferenceTrajectory
 
-from twokpi.core.damping import SwingDamper
+from twokpi.core.damping import SwingDamper, within_speed_limits
 from twokpi.core.high_level_loop import PendulumLoop
 from twokpi.core.kinematics import jacobian_s
 from twokpi.core.model import load_robot_model
@@ -175,6 +176,8 @@ class PendulumControllerNode(Node):
                      else self.damper.setpoint(h, s, self.rest.s))
             diag = self._measured(mode, h, v_h, s, v_set)
         qd_set = self.loop.joint_setpoint(q, v_set, ref)
+        if mode == DAMPING:
+            qd_set = within_speed_limits(qd_set, self.model.velocity_limit[: self.n_arm])
         self.steps += 1
         self._set_mode(diag.mode if mode == "normal" else mode)
         self.pub_setpoint.publish(self.out_setpoint.write(stamp_ns, velocity=qd_set))
