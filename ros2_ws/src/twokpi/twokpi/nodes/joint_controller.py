@@ -128,7 +128,7 @@ class JointControllerNode(Node):
                                      CHAIN_INPUT,
                                      raw=True),
             self.create_subscription(JointState, "/joint_velocity_setpoint", self._on_setpoint,
-                                     CHAIN_INPUT, raw=True),
+                                     STREAM, raw=True),
             self.create_subscription(EncoderState, "/encoders", self._on_encoders, CHAIN_INPUT,
                                      raw=True)]
         self.setpoint_sub = inputs[1]

@@ -65,7 +65,7 @@ from twokpi.nodes.convert import NS, ns_to_stamp, seconds_to_ns
 from twokpi.nodes.health import ERROR, OK, Health
 from twokpi.nodes.param_schema import SIM
 from twokpi.nodes.params import check_multiple, declare
-from twokpi.nodes.qos import CHAIN_INPUT, LATCHED, STREAM
+from twokpi.nodes.qos import LATCHED, STREAM
 from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
 from twokpi.nodes.streams import RawInput, encoder_wire, joint_arrays, joint_wire
 from twokpi.nodes.validation import CLOCK_TOLERANCE_NS, InputGuard, check_joint_array
@@ -163,7 +163,7 @@ class SimNode(Node):
         self.input = RawInput(self.guard, JointState,
                               joint_arrays(joint_wire("/joint_efforts", self.model)))
         effort_sub = self.create_subscription(JointState, "/joint_efforts", self._on_effort,
-                                              CHAIN_INPUT, raw=True)
+                                              STREAM, raw=True)
         self.create_service(Trigger, "/sim/start", self._on_start)
         self.pub_drive = self.create_publisher(Bool, "/drive/fault/active", LATCHED)
         self.pub_drive.publish(Bool(data=False))
