@@ -116,7 +116,8 @@ def test_the_bag_on_the_control_host_has_every_measurement(run):
     assert len(stamps) * 0.004 > run["outcome"]["duration"]
     for topic in MEASUREMENT_TOPICS:
         assert counts[topic] == len(stamps), topic
-    assert counts["/clock"] == len(stamps[::3])  # the simulator's clock_period
+    # the simulator's clock_period, one measurement after each control instant
+    assert counts["/clock"] == len(stamps[1::3])
 
 
 def test_the_robots_data_crossed_the_veth_link(run):
