@@ -78,7 +78,10 @@ joint_controller:
 planner:
   ros__parameters:
     sample_period: 0.002         # s, sampling of the published reference
-    default_start_delay: 0.5     # s between the answer and the start of the manoeuvre
+    # s between the answer and the start of the manoeuvre: long enough for the reference
+    # to reach the controllers while a lockstep graph runs at several times real time
+    # (at 0.5 s a fresh-clone run saw a plan arrive 28 ms after its start, refused)
+    default_start_delay: 1.0
     min_start_delay: 0.1         # s, time for the reference to reach the controllers
     max_start_delay: 60.0        # s
     max_radius: 1.0              # m, beyond the arm's reach anyway
