@@ -125,8 +125,7 @@ class JointControllerNode(Node):
         self.pub_stop.publish(Bool(data=False))
         inputs = [
             self.create_subscription(JointState, "/joint_states", self._on_joint_state,
-                                     CHAIN_INPUT,
-                                     raw=True),
+                                     CHAIN_INPUT, raw=True),
             self.create_subscription(JointState, "/joint_velocity_setpoint", self._on_setpoint,
                                      STREAM, raw=True),
             self.create_subscription(EncoderState, "/encoders", self._on_encoders, CHAIN_INPUT,

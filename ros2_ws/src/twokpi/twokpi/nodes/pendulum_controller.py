@@ -104,8 +104,7 @@ class PendulumControllerNode(Node):
         self.out_setpoint = joint_wire("/joint_velocity_setpoint", self.model)
         self.pub_mode = self.create_publisher(String, "/pendulum_controller/mode", EVENTS)
         sub = self.create_subscription(JointState, "/joint_states", self._on_joint_state,
-                                       CHAIN_INPUT,
-                                       raw=True)
+                                       CHAIN_INPUT, raw=True)
         self.create_subscription(ReferenceTrajectory, "/reference", self._on_reference,
                                  LATCHED)
         self.create_subscription(Bool, "/emergency_stop/active", self._on_emergency_stop,
