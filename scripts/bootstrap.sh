@@ -15,7 +15,13 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 
 say() { printf '[bootstrap] %s\n' "$*"; }
 # pip prints hundreds of "Location 'file:///...' is ignored" lines on these machines.
-quiet_pip() { "$venv/bin/pip" "$@" 2>&1 | grep -v -e 'is ignored' -e '^Looking in' || true; return "${PIPESTATUS[0]}"; }
+# pip's own exit status is kept: grep's (1 when every line was filtered) must not replace it.
+quiet_pip() {
+  local out rc=0
+  out=$("$venv/bin/pip" "$@" 2>&1) || rc=$?
+  grep -v -e 'is ignored' -e '^Looking in' <<<"$out" || true
+  return "$rc"
+}
 stamp_of() { cat "$@" | sha256sum | cut -d' ' -f1; }
 fresh() { [ -f "$venv/.stamp-$1" ] && [ "$(cat "$venv/.stamp-$1")" = "$2" ]; }
 mark() { echo "$2" > "$venv/.stamp-$1"; }
