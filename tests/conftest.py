@@ -1,4 +1,5 @@
-"""Test-wide set-up: DDS on loopback, a ROS domain of this run's own, rclpy fixtures.
+"""Test-wide set-up: DDS on loopback with the graph's discovery profile, a ROS domain of
+this run's own, rclpy fixtures.
 
 The environment is fixed here, at import, before any test module imports rclpy, and
 child processes started by tests inherit it.
@@ -15,6 +16,11 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 sys.path.insert(0, str(Path(__file__).parent / "support"))
 
 from twokpi.rosdomain import claim_domain  # noqa: E402
+from twokpi_bringup.dds import use_graph_profile  # noqa: E402
+
+# The discovery profile twokpi-graph and twokpi-demo start with, for this process and
+# every child: the tests' graphs, probes and tools discover one another as users' do.
+use_graph_profile()
 
 # Claimed free, held for the whole run: a graph a test starts knows from the lock (and
 # CLAIMED_ENV) that no other graph can be on it unless a test started one.

@@ -5,8 +5,9 @@ of the graph (its /clock and inputs) and records the node's outputs
 (tests/support/badinput.py drives each table of bad messages). A bad message is
 always sent so that, had it been used, the output would show it: it comes first for
 its instant and carries a value far from the good message that follows it. Codes:
-nonfinite, names, length, future, past, resolution, direction, content, grid, order,
-foreign (a well-formed message from a second publisher, not the stream's sender).
+nonfinite, names, length, future, past, resolution, direction, content, grid, order;
+and foreign: every message of a periodic input while a second publisher is on its
+topic, until it leaves.
 """
 
 from __future__ import annotations
@@ -60,17 +61,17 @@ def _joint_controller(executor):
     return _node(executor, JointControllerNode, "joint_controller", velocity_loop="paper")
 
 
-def _js(t_ns, q=Q, qd=None, names=NAMES, sender="derivator"):
+def _js(t_ns, q=Q, qd=None, names=NAMES):
     qd = np.zeros(5) if qd is None else qd
-    return joint_state(names, t_ns, position=q, velocity=qd, frame_id=sender)
+    return joint_state(names, t_ns, position=q, velocity=qd)
 
 
-def _sp(t_ns, v=SETPOINT, names=ARM, sender="pendulum_controller"):
-    return joint_state(names, t_ns, velocity=v, frame_id=sender)
+def _sp(t_ns, v=SETPOINT, names=ARM):
+    return joint_state(names, t_ns, velocity=v)
 
 
-def _effort(t_ns, torque, names=ARM, sender="joint_controller"):
-    return joint_state(names, t_ns, effort=np.asarray(torque, float), frame_id=sender)
+def _effort(t_ns, torque, names=ARM):
+    return joint_state(names, t_ns, effort=np.asarray(torque, float))
 
 
 def _bad_setpoints(t):
@@ -83,9 +84,7 @@ def _bad_setpoints(t):
             ("length", _sp(t, big[:2], ARM)),
             ("grid", _sp(t + 4 * MS, big)),
             ("past", _sp(t - 2000 * MS, big)),
-            ("future", _sp(t + FAR, big)),
-            ("foreign", _sp(t, big, sender="rogue")),
-            ("foreign", _sp(t, big, sender=""))]
+            ("future", _sp(t + FAR, big))]
 
 
 def _bad_joint_states(t):
@@ -96,15 +95,12 @@ def _bad_joint_states(t):
             ("names", _js(t, qd=fast, names=NAMES[:4] + ["elbow"])),
             ("length", _js(t, q=Q[:4], qd=fast)),
             ("past", _js(t - 2000 * MS, qd=fast)),
-            ("future", _js(t + FAR, qd=fast)),
-            ("foreign", _js(t, qd=fast, sender="rogue"))]
+            ("future", _js(t + FAR, qd=fast))]
 
 
-def _encoders(t_ns, counts, names=NAMES, resolution=None, last=None, direction=None,
-              sender="sim"):
+def _encoders(t_ns, counts, names=NAMES, resolution=None, last=None, direction=None):
     msg = EncoderState()
     msg.header.stamp = ns_to_stamp(t_ns)
-    msg.header.frame_id = sender
     msg.name = list(names)
     msg.count = [int(c) for c in counts]
     res = MODEL.encoder_resolution if resolution is None else resolution
@@ -125,14 +121,13 @@ def _bad_encoders(t):
             ("direction", _encoders(t, SHIFTED, direction=[1, 0, 0, 0, 7])),
             ("future", _encoders(t, SHIFTED, last=[t + 4 * MS, 0, 0, 0, 0])),
             ("future", _encoders(t + FAR, SHIFTED)),
-            ("past", _encoders(t - 2000 * MS, SHIFTED)),
-            ("foreign", _encoders(t, SHIFTED, sender="rogue"))]
+            ("past", _encoders(t - 2000 * MS, SHIFTED))]
 
 
 def test_joint_controller_never_uses_a_bad_setpoint(rig):
     jc = _joint_controller(rig.executor)
     rig.open("/joint_velocity_setpoint", JointState)
-    rig.open("/joint_states", JointState, rogue=False)
+    rig.open("/joint_states", JointState)
     rig.feeder.record("/joint_efforts", JointState)
     rig.ready()
     # The first pair set-point first (no set-point yet holds the arm); then the joint
@@ -151,7 +146,7 @@ def test_joint_controller_never_uses_a_bad_setpoint(rig):
         np.testing.assert_array_equal(effort.effort, baseline, err_msg=code)
     assert jc.guard_setpoints.rejected == counts_of(_bad_setpoints(0))
     rig.wait_rejected("joint_controller", {"/joint_velocity_setpoint nonfinite": 2,
-                                           "/joint_velocity_setpoint foreign": 2})
+                                           "/joint_velocity_setpoint names": 3})
     # A set-point from the future must not feed the watchdog: with no more set-points the
     # arm is stopped once the newest good one is older than stale_after (36 ms).
     last_good = instants[-1]
@@ -172,7 +167,7 @@ def test_joint_controller_never_uses_a_bad_setpoint(rig):
 def test_joint_controller_never_uses_a_bad_joint_state(rig):
     jc = _joint_controller(rig.executor)
     rig.open("/joint_states", JointState)
-    rig.open("/joint_velocity_setpoint", JointState, rogue=False)
+    rig.open("/joint_velocity_setpoint", JointState)
     rig.feeder.record("/joint_efforts", JointState)
     rig.ready()
     cases = _bad_joint_states(0)
@@ -196,8 +191,8 @@ def test_joint_controller_fallback_never_uses_bad_encoders(rig):
     arriving first for its instant would be used at once (a 3 rad jump)."""
     jc = _joint_controller(rig.executor)
     rig.open("/encoders", EncoderState)
-    rig.open("/joint_states", JointState, rogue=False)
-    rig.open("/joint_velocity_setpoint", JointState, rogue=False)
+    rig.open("/joint_states", JointState)
+    rig.open("/joint_velocity_setpoint", JointState)
     rig.feeder.record("/joint_efforts", JointState)
     rig.ready()
     t = T0
@@ -346,16 +341,68 @@ def test_simulator_never_applies_a_bad_effort(rig):
     big = [HUGE / 2] * 3
     cases = [("nonfinite", [math.nan, 1.0, 1.0], ARM), ("nonfinite", [1.0, -math.inf, 1.0], ARM),
              ("names", big[:2], ARM[:2]), ("names", big, ["theta1", "theta2", "elbow"]),
-             ("length", big[:2], ARM), ("future", big, ARM), ("past", big, ARM),
-             ("foreign", big, ARM)]
+             ("length", big[:2], ARM), ("future", big, ARM), ("past", big, ARM)]
     for code, torque, names in cases:  # the simulator keeps its own time: no rig.run
         t = sim.awaiting_ns
         stamp = {"future": t + FAR, "past": t - 1050 * MS}.get(code, t)
-        rig.send_bad(sim.guard, "/joint_efforts", code,
-                     _effort(stamp, torque, names, "rogue" if code == "foreign" else
-                             "joint_controller"))
+        rig.send_bad(sim.guard, "/joint_efforts", code, _effort(stamp, torque, names))
         answer(t, good)
         np.testing.assert_array_equal(sim.plant.applied_torques, good, err_msg=code)
     assert sim.guard.rejected == counts_of(cases)
     assert sim.commands_applied == sim.guard.accepted
-    rig.wait_rejected("sim", {"/joint_efforts foreign": 1})
+    rig.wait_rejected("sim", {"/joint_efforts names": 2})
+
+
+#: (node, its input, the message type, a good message stamped t)
+FOREIGN_CASES = [
+    ("derivator", "/encoders", EncoderState, lambda t: _encoders(t, COUNTS)),
+    ("pendulum_controller", "/joint_states", JointState, _js),
+    ("joint_controller", "/joint_states", JointState, _js),
+    ("joint_controller", "/joint_velocity_setpoint", JointState, _sp),
+    ("joint_controller", "/encoders", EncoderState, lambda t: _encoders(t, COUNTS)),
+    ("sim", "/joint_efforts", JointState, lambda t: _effort(t, [1.0, 5.0, -1.0])),
+]
+NODE_CLASSES = {"derivator": DerivatorNode, "pendulum_controller": PendulumControllerNode,
+                "joint_controller": JointControllerNode, "sim": SimNode}
+
+
+@pytest.mark.parametrize("name, topic, kind, good", FOREIGN_CASES,
+                         ids=[f"{c[0]} {c[1]}" for c in FOREIGN_CASES])
+def test_a_foreign_publisher_stops_the_input_until_it_leaves(rig, name, topic, kind, good):
+    """While a second publisher is on a periodic input, even the sender's messages are
+    refused as foreign (nothing in a message tells them apart) and the intruder is named
+    on /diagnostics; once it has left, the sender's messages are taken again."""
+    extra = {"wait_for_controller": False} if name == "sim" else {}
+    node = _node(rig.executor, NODE_CLASSES[name], name, **extra)
+    raw = next(i for i in vars(node).values()
+               if getattr(i, "sub", None) is not None and i.sub.topic_name == topic)
+    rig.open(topic, kind)
+    rig.ready()
+    instants = iter(range(T0, T0 + 10 * PERIOD, PERIOD))
+
+    def send(until):
+        t = node.awaiting_ns if name == "sim" else next(instants)
+        if name != "sim":
+            rig.clock(node, t)
+        rig.send(topic, good(t), until)
+
+    if name == "sim":
+        assert rig.executor.spin_until(lambda: node.awaiting_ns == 0)
+    send(lambda: raw.guard.accepted == 1)
+    assert raw.senders.verdict.code == ""
+
+    intruder = rig.rogue.create_publisher(kind, topic, 10)
+    assert rig.executor.spin_until(lambda: raw.senders.verdict.code == "foreign")
+    gid = next(bytes(i.endpoint_gid).hex() for i in rig.rogue.get_publishers_info_by_topic(topic)
+               if i.node_name == "rogue")
+    send(lambda: raw.guard.rejected["foreign"] == 1)
+    assert raw.guard.accepted == 1
+    assert rig.executor.spin_until(lambda: rig.feeder.statuses.get(name, {}).get(
+        f"foreign {topic}") == f"/rogue (gid {gid})")
+
+    rig.rogue.destroy_publisher(intruder)
+    assert rig.executor.spin_until(lambda: raw.senders.verdict.code == "")
+    send(lambda: raw.guard.accepted == 2)
+    assert raw.guard.rejected == {"foreign": 1}
+    assert rig.executor.spin_until(
+        lambda: f"foreign {topic}" not in rig.feeder.statuses.get(name, {}))

@@ -1,5 +1,7 @@
 """Faults on the graph as separate processes (lockstep), one after the other:
-1. a rogue process floods the command topics during a swing-up;
+1. a rogue process publishes on every periodic stream during a hold (and floods the
+   command topics): each consumer names it and refuses the topic, the arm is held, and
+   once it has left /reset and a swing-up succeed;
 2. the derivator is killed (SIGKILL) while the pendulum is held upright, then
    restarted: the fallen pendulum is damped and a new swing-up succeeds;
 3. the emergency stop is called while the pendulum is held upright, plans are refused,
@@ -17,12 +19,12 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import rclpy
+from capabilities import fifo_refused
 from faultrun import Run
 from twokpi.core.model import load_robot_model
 from twokpi.nodes.convert import NS, stamp_to_ns
@@ -44,66 +46,105 @@ STILL_NS = 200_000_000
 #: held arm undamped, and its pull can build up (1.5 rad/s once after 13 s).
 HELD_NS = 3_000_000_000
 #: Rogue messages per /clock tick (at the control instants, 12 ms: the simulator's
-#: clock_period) on each command topic: 15 times the genuine rate, so that a rogue slowed
-#: by CPU load still floods at over the 10x the test asks.
+#: clock_period) on each command topic: 15 times the genuine rate.
 FLOOD = 15
+#: (node, input) of every periodic input of the chain: each must name the rogue.
+CONSUMERS = [("sim", "/joint_efforts"), ("joint_controller", "/joint_velocity_setpoint"),
+             ("joint_controller", "/joint_states"), ("joint_controller", "/encoders"),
+             ("derivator", "/encoders"), ("pendulum_controller", "/joint_states")]
 #: Hold upright during which a fault is made (sim s): long enough that the fault falls
 #: inside it although the probe trails the lockstep simulator (the fault is made at the
-#: probe's time). Each fault checks that it did.
-HOLD = 6.0
+#: probe's time; 6 s missed once, the stop coming 4.3 s into the hold). Each fault
+#: checks that it did.
+HOLD = 10.0
 ROGUE = Path(__file__).parents[1] / "support" / "rogue.py"
 #: Largest |H - H^r| of a swing-up (m): 12.2 mm at most measured (under the flood 12.2,
 #: after the derivator's recovery 10.0; lockstep, so nearly the same on any machine);
 #: 20 mm is that and two thirds, where 50 mm passed a swing-up tracked four times worse.
 SWING_UP_ERROR = 0.02
+#: Largest displacement of an arm joint while a rogue is on the graph (rad), the
+#: issue's bound: the arm is stopped (or braked) at once, from rest during a hold.
+INTRUDED_DISPLACEMENT = 0.25
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    logs = tmp_path_factory.mktemp("fault_logs")
-    graph = Graph(mode="lockstep", log_dir=logs)
+def _graph_run(graph: Graph, *steps) -> Run:
+    """Start `graph`, run each step on it, stop it (its exit codes on the Run)."""
     context = rclpy.context.Context()
     rclpy.init(context=context)
     graph.start()
     try:
         graph.wait_ready(context, timeout=90.0)
         r = Run(context, graph)
-        _flood(r)
-        _kill_derivator(r)
-        _restart_derivator(r)
-        _emergency_stop(r)
+        for step in steps:
+            step(r)
     finally:
         exit_codes = graph.stop()
     r.exit_codes = exit_codes
+    return r
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    r = _graph_run(Graph(mode="lockstep", log_dir=tmp_path_factory.mktemp("fault_logs")),
+                   _intrude, _kill_derivator, _restart_derivator, _emergency_stop)
     yield r
-    context.try_shutdown()
+    r.context.try_shutdown()
 
 
-def _flood(r: Run) -> None:
+@pytest.fixture(scope="module")
+def realtime_intrusion(tmp_path_factory):
+    """The rogue of _intrude on a realtime graph (the chain at SCHED_FIFO)."""
+    refused = fifo_refused()
+    if refused:
+        pytest.skip(f"the realtime graph's chain needs SCHED_FIFO: {refused}")
+    r = _graph_run(Graph(mode="realtime", fifo=10, log_dir=tmp_path_factory.mktemp("rt_logs")),
+                   _intrude)
+    yield r
+    r.context.try_shutdown()
+
+
+def _foreign_named(status, topic: str) -> bool:
+    return status.values.get(f"foreign {topic}", "").startswith("/rogue (gid ")
+
+
+def _intrude(r: Run) -> None:
+    """A rogue publishes on every periodic stream during a hold, then leaves."""
+    r.intruded = r.swing("hold_down", hold_time=HOLD)
+    assert r.intruded.response.success, r.intruded.response.message
+    start = stamp_to_ns(r.intruded.response.start_time)
+    r.spin_until(lambda: r.probe.now_ns >= start + int(0.5 * NS), what="the hold")
+    first = len(r.probe.statuses)
     rogue = subprocess.Popen([sys.executable, str(ROGUE), str(FLOOD)], env=dict(os.environ),
                              stdout=subprocess.PIPE, text=True)
     try:
         assert rogue.stdout.readline().strip() == "rogue up"
-        r.spin_until(lambda: int(r.probe.latest("sim").get(
-            "rejected /joint_efforts foreign", 0)) > 0, timeout=30.0, what="the rogue")
-        t0, wall0 = r.probe.now_ns, time.monotonic()
-        r.flood_swing = r.swing("swing_up")
-        r.spin_until(lambda: r.flood_swing.done, what="the swing-up under the flood")
-        r.flood_sim_rate = (r.probe.now_ns - t0) / NS / (time.monotonic() - wall0)
+        r.t_intrusion = r.probe.now_ns  # the probe may lag the simulator: a lower bound
+        r.spin_until(lambda: all(any(s.name == n and _foreign_named(s, t)
+                                     for s in r.probe.statuses[first:])
+                                 for n, t in CONSUMERS), timeout=30.0, what="the rogue named")
+        # Until the drive has braked: no effort is taken, and a lockstep simulator waits
+        # lockstep_timeout for the one it needs before it faults.
+        r.spin_until(lambda: any(s.name == "sim" and "drive fault" in s.message
+                                 for s in r.probe.statuses[first:]),
+                     timeout=30.0, what="the drive fault")
     finally:
         rogue.send_signal(signal.SIGINT)
-        r.rogue_sent = int(rogue.communicate(timeout=20)[0].split()[-1])
-    # Until the nodes have taken the rogue's last messages: two reports (once a second)
-    # with the same count.
-    counted = {"sim": "rejected /joint_efforts foreign",
-               "joint_controller": "rejected /joint_velocity_setpoint foreign"}
-
-    def settled(node, key):
-        counts = [s.values.get(key) for s in r.probe.statuses if s.name == node]
-        return len(counts) >= 2 and counts[-1] == counts[-2] and counts[-1] is not None
-    r.spin_until(lambda: all(settled(n, k) for n, k in counted.items()), timeout=20.0,
-                 what="the rogue's messages counted")
-    r.after_flood = {n: r.diagnostics(n) for n in counted}
+        out = rogue.communicate(timeout=20)[0].splitlines()
+    r.rogue_matched = {line.split()[1]: float(line.split()[2])
+                       for line in out if line.startswith("matched ")}
+    r.rogue_sent = int(out[-1].split()[-1])
+    r.spin_until(lambda: not any(f"foreign {t}" in r.probe.latest(n) for n, t in CONSUMERS),
+                 timeout=20.0, what="the rogue gone")
+    r.intrusion_statuses = r.probe.statuses[first:]
+    r.t_rogue_gone = r.probe.now_ns
+    r.spin_until(lambda: r.intruded.done, timeout=30.0, what="the intruded hold's end")
+    r.reset_after_intrusion = r.call("/reset")
+    r.t_intrusion_reset = r.probe.now_ns
+    r.spin_until(lambda: r.probe.mode == "idle_down"
+                 and r.probe.modes[-1][0] > r.t_intrusion_reset,
+                 timeout=180.0, what="idle_down after the intrusion")
+    r.after_intrusion = r.swing("swing_up")
+    r.spin_until(lambda: r.after_intrusion.done, what="the swing-up after the intrusion")
 
 
 def _kill_derivator(r: Run) -> None:
@@ -159,31 +200,34 @@ def _emergency_stop(r: Run) -> None:
     r.accepted_after_reset = r.swing("swing_up").response
 
 
-def test_a_rogue_process_flooding_commands_stalls_and_steers_nothing(run):
-    out = run.flood_swing.summary()
-    sim, jc = run.after_flood["sim"], run.after_flood["joint_controller"]
-    print(f"flood: rogue sent {run.rogue_sent} per topic, sim at {run.flood_sim_rate:.2f} x "
-          f"real time; {out}")
+@pytest.mark.parametrize("mode", ["lockstep", pytest.param("realtime", marks=pytest.mark.realtime)])
+def test_a_foreign_publisher_is_named_at_once_holds_the_arm_and_leaves_no_trace(mode, request):
+    run = request.getfixturevalue("run" if mode == "lockstep" else "realtime_intrusion")
+    reports = {}
+    for node, topic in CONSUMERS:
+        named = next(s for s in run.intrusion_statuses if s.name == node
+                     and _foreign_named(s, topic))
+        reports[f"{node} {topic}"] = round((named.wall - run.rogue_matched[topic]) * 1e3, 1)
+        assert named.level == 2 and "foreign publisher on" in named.message
+    print(f"intruder named (ms after its publisher matched): {reports}; "
+          f"rogue sent {run.rogue_sent} per command topic")
+    # Nothing of the topics was taken while they were foreign: each consumer's count of
+    # accepted messages stands still from its first report of the rogue to its last.
+    for node, topic in CONSUMERS:
+        named = [s for s in run.intrusion_statuses if s.name == node and _foreign_named(s, topic)]
+        counts = {s.values[f"accepted {topic}"] for s in named}
+        assert len(counts) == 1, (node, topic, [s.values for s in named])
+    # The arm held: slow and near where it was, from the intrusion to the reset.
+    speed, _ = run.probe.peaks(run.t_intrusion, run.t_intrusion_reset)
+    moved = run.probe.displacement(run.t_intrusion, run.t_intrusion_reset)
+    print(f"intrusion: peak arm speeds {speed.round(3)} rad/s, displacement {moved.round(4)} rad")
+    assert speed.max() < HELD_SPEED and moved.max() < INTRUDED_DISPLACEMENT
+    held = run.intruded.summary()
+    assert not held["success"], held
+    assert run.reset_after_intrusion.success, run.reset_after_intrusion.message
+    out = run.after_intrusion.summary()
     assert out["success"], out
-    assert out["max_angle_from_up_in_hold_deg"] < 2.0
     assert out["max_position_error"]["swing_up"] < SWING_UP_ERROR
-    assert max(out["max_abs_torque"]) < 15.0  # the joint controller's, as in any swing-up
-    # Nothing stalled: no lockstep wait ran out, and instants answered without their
-    # inputs (after answer_timeout) stay the odd one a loaded machine causes, where a
-    # controller swamped by the flood would have to answer most of them so.
-    instants = int(jc["commands"])
-    assert sim["lockstep_timeouts"] == "0" and int(jc["late_answers"]) < 0.05 * instants
-    # The flood reached both nodes at over 10x the genuine rate, every rogue message was
-    # rejected as foreign (none for another reason) and none was taken: the simulator
-    # applied one effort, the joint controller took one set-point, per control instant.
-    swing_instants = (run.flood_swing.response.duration + 1.5) / 0.012
-    for node, key in ((sim, "rejected /joint_efforts foreign"),
-                      (jc, "rejected /joint_velocity_setpoint foreign")):
-        assert 10 * swing_instants < int(node[key]) <= run.rogue_sent, key
-    assert not [k for k in list(sim) + list(jc)
-                if k.startswith("rejected /") and "foreign" not in k]
-    assert int(sim["commands_applied"]) <= float(sim["sim_time"]) / 0.012 + 2
-    assert int(jc["accepted /joint_velocity_setpoint"]) <= int(jc["commands"]) + 1
 
 
 def _motion(run, since_ns: int, until_ns: int) -> str:

@@ -199,6 +199,27 @@ def test_bag_opens_with_mcap_ros2_and_every_message_decodes(run):
     assert math.pi - last_state.angle_from_up < math.radians(2.0)
 
 
+def test_bag_frame_ids_are_frames_never_node_names(run):
+    from mcap_ros2.reader import read_ros2_messages
+    from twokpi.core.model import load_robot_model
+    from twokpi.core.tf_tree import WORLD
+
+    _, _, bag, *_ = run
+    frames = {WORLD, *load_robot_model().links}
+    nodes = {"sim", "derivator", "pendulum_controller", "joint_controller", "planner",
+             "recorder"}
+    seen: dict[str, set[str]] = {}
+    for item in read_ros2_messages(str(next(bag.glob("*.mcap")))):
+        header = getattr(item.ros_msg, "header", None)
+        if header is not None:
+            seen.setdefault(item.channel.topic, set()).add(header.frame_id)
+    assert not {t: ids for t, ids in seen.items() if ids & nodes}
+    assert all(ids <= frames | {""} for ids in seen.values()), seen
+    for topic in ("/encoders", "/joint_states", "/joint_velocity_setpoint", "/joint_efforts"):
+        assert seen[topic] == {""}, topic
+    assert seen["/pendulum_state"] == {WORLD}
+
+
 def test_replayed_bag_reproduces_the_recorded_joint_states_with_clock(run, executor):
     """twokpi-replay's node puts the recorded /joint_states back on a graph, in order."""
     import threading

@@ -1,17 +1,19 @@
 """The bad-input rig: a node alone against a feeder that plays the rest of the graph.
 
 The feeder publishes /clock and the node's inputs and records its outputs and its
-/diagnostics; a second feeder, "rogue", is the foreign publisher. `BadInputRig.run`
-drives a table of bad messages, one per instant: at each instant the bad message comes
-first (and must be rejected, counted), then the good input, and the node's one output of
-that instant is collected, so a test compares what a bad message would have changed.
+/diagnostics. A periodic input (validation.SENDERS) is taken from its sender only, as
+the ROS graph names it: the feeder publishes each one through a node of its sender's
+name; "rogue" is the node of a foreign publisher. `BadInputRig.run` drives a table of
+bad messages, one per instant: at each instant the bad message comes first (and must be
+rejected, counted), then the good input, and the node's one output of that instant is
+collected, so a test compares what a bad message would have changed.
 """
 
 from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import pytest
@@ -20,6 +22,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from twokpi.nodes.convert import ns_to_stamp, stamp_to_ns
 from twokpi.nodes.qos import STREAM
+from twokpi.nodes.validation import SENDERS
 
 #: (reason code, message) rows of a table of bad messages.
 Case = tuple[str, Any]
@@ -38,8 +41,9 @@ class Feeder(Node):
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, STREAM)
         self.open("/clock", Clock)
 
-    def open(self, topic, kind, qos=STREAM):
-        self.pubs[topic] = self.create_publisher(kind, topic, qos)
+    def open(self, topic, kind, qos=STREAM, node: Node | None = None):
+        """A publisher of `topic`, on `node` (the node whose name it needs) or this one."""
+        self.pubs[topic] = (node or self).create_publisher(kind, topic, qos)
         return self.pubs[topic]
 
     def record(self, topic, kind):
@@ -67,17 +71,19 @@ def counts_of(cases: Iterable[Case]) -> dict[str, int]:
 class BadInputRig:
     executor: Any
     feeder: Feeder
-    rogue: Feeder
+    rogue: Node
+    senders: dict[str, Node] = field(default_factory=dict)
 
-    def open(self, topic: str, kind, *, rogue: bool = True) -> None:
-        """A publisher of `topic` on the feeder (and on the rogue, for foreign messages)."""
-        for f in (self.feeder, self.rogue) if rogue else (self.feeder,):
-            f.open(topic, kind)
+    def open(self, topic: str, kind) -> None:
+        """The feeder's publisher of `topic`, on a node of the topic's sender's name."""
+        name = SENDERS.get(topic)
+        if name is not None and name not in self.senders:
+            self.senders[name] = self.executor.add(Node(name, context=self.executor.context))
+        self.feeder.open(topic, kind, node=self.senders.get(name))
 
     def ready(self) -> None:
-        """Until every publisher and subscription of both feeders is matched."""
-        assert self.executor.spin_until(
-            lambda: self.feeder.connected() and self.rogue.connected(), timeout=20)
+        """Until every publisher and subscription of the feeder is matched."""
+        assert self.executor.spin_until(self.feeder.connected, timeout=20)
 
     def clock(self, node, t_ns: int) -> None:
         """Publish /clock = t_ns and spin until `node` has that sim time."""
@@ -90,9 +96,9 @@ class BadInputRig:
             assert self.executor.spin_until(until)
 
     def send_bad(self, guard, topic: str, code: str, msg) -> None:
-        """Publish a bad message (from the rogue for "foreign"), spin until it is rejected."""
+        """Publish a bad message, spin until it is rejected."""
         before = guard.rejected_total
-        (self.rogue if code == "foreign" else self.feeder).pubs[topic].publish(msg)
+        self.feeder.pubs[topic].publish(msg)
         assert self.executor.spin_until(lambda: guard.rejected_total > before), code
         assert guard.rejected_total == before + 1
 
@@ -135,4 +141,4 @@ class BadInputRig:
 @pytest.fixture
 def rig(executor) -> BadInputRig:
     return BadInputRig(executor, executor.add(Feeder(executor.context)),
-                       executor.add(Feeder(executor.context, "rogue")))
+                       executor.add(Node("rogue", context=executor.context)))

@@ -9,6 +9,7 @@ the safety services. Figures are computed from what it recorded, not from the no
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +21,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from twokpi.nodes.convert import NS, stamp_to_ns
 from twokpi.nodes.qos import EVENTS, STREAM
-from twokpi.nodes.validation import SENDERS
+from twokpi.nodes.senders import SenderCheck
 from twokpi_interfaces.msg import PendulumState
 
 N_ARM = 3
@@ -33,6 +34,7 @@ class Status:
     level: int
     message: str
     values: dict
+    wall: float  # time.monotonic() when the probe got it
 
 
 class FaultProbe(Node):
@@ -50,7 +52,10 @@ class FaultProbe(Node):
         self.create_subscription(Clock, "/clock", self._on_clock, STREAM)
         self.create_subscription(JointState, "/ground_truth/joint_states", self._on_truth,
                                  STREAM)
-        self.create_subscription(JointState, "/joint_efforts", self._on_effort, STREAM)
+        self.effort_senders = SenderCheck(self, "/joint_efforts")
+        self.effort_senders.attach(self.create_subscription(
+            JointState, "/joint_efforts", self._on_effort, STREAM,
+            event_callbacks=self.effort_senders.event_callbacks()))
         self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM)
         self.create_subscription(PendulumState, "/pendulum_state", self.states.append, STREAM)
         self.create_subscription(String, "/pendulum_controller/mode", self._on_mode, EVENTS)
@@ -73,7 +78,7 @@ class FaultProbe(Node):
         self.joint_state_stamps.append(stamp)
 
     def _on_effort(self, msg: JointState) -> None:
-        if msg.header.frame_id == SENDERS["/joint_efforts"]:  # what the simulator applies
+        if not self.effort_senders.check().code:  # what the simulator applies
             self.efforts.append((stamp_to_ns(msg.header.stamp), np.asarray(msg.effort)))
 
     def _on_mode(self, msg: String) -> None:
@@ -82,7 +87,8 @@ class FaultProbe(Node):
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
             self.statuses.append(Status(stamp_to_ns(msg.header.stamp), s.name, ord(s.level),
-                                        s.message, {kv.key: kv.value for kv in s.values}))
+                                        s.message, {kv.key: kv.value for kv in s.values},
+                                        time.monotonic()))
 
     @property
     def mode(self) -> str:

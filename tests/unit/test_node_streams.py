@@ -86,7 +86,7 @@ STATE_CASES = {
 
 @pytest.mark.parametrize("stamp_ns", [NOW, NOW + 30_000_000, NOW - 2_000_000_000, 0])
 @pytest.mark.parametrize("names", [ALL, ALL[::-1], ALL[:4], ALL[:4] + ["wrong"]], ids=str)
-@pytest.mark.parametrize("frame_id", ["derivator", "rogue"])
+@pytest.mark.parametrize("frame_id", ["", "derivator"])
 @pytest.mark.parametrize("case", list(STATE_CASES))
 def test_joint_states(node, case, frame_id, names, stamp_ns):
     arrays = dict(STATE_CASES[case])
@@ -101,7 +101,7 @@ def test_joint_states(node, case, frame_id, names, stamp_ns):
 @pytest.mark.parametrize("stamp_ns", [NOW - GRID, NOW - GRID + 4_000_000, NOW + 24_000_000])
 @pytest.mark.parametrize("velocity", [[1.0, -1.0, 0.5], [math.nan, 0, 0], [0.0, 0.0], []],
                          ids=str)
-@pytest.mark.parametrize("frame_id", ["pendulum_controller", "joint_controller"])
+@pytest.mark.parametrize("frame_id", ["", "pendulum_controller"])
 def test_setpoints_with_the_grid(node, frame_id, velocity, stamp_ns):
     def check(m, now):  # the joint controller's: on the grid, else "grid"
         values, code, why = check_joint_array(m, ARM, "velocity", now)
@@ -115,14 +115,14 @@ def test_setpoints_with_the_grid(node, frame_id, velocity, stamp_ns):
 
 
 @pytest.mark.parametrize("effort", [[1.0, -2.0, 3.0], [0, math.inf, 0]], ids=str)
-@pytest.mark.parametrize("frame_id", ["joint_controller", "rogue"])
+@pytest.mark.parametrize("frame_id", ["", "joint_controller"])
 def test_efforts(node, frame_id, effort):
     msg = _js(ARM, NOW, frame_id, effort=effort)
     _agree(*_both(node, "/joint_efforts", lambda m, now: check_joint_array(m, ARM, "effort", now),
                   joint_arrays(joint_wire("/joint_efforts", MODEL)), JointState, msg))
 
 
-def _enc(stamp_ns, last_ns, directions, names=ALL, resolution=None, frame_id="sim"):
+def _enc(stamp_ns, last_ns, directions, names=ALL, resolution=None, frame_id=""):
     msg = EncoderState()
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
     msg.header.frame_id = frame_id

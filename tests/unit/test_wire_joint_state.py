@@ -60,7 +60,7 @@ def test_a_written_message_reads_back_the_same():
     dict(names=NAMES[:4]),                                     # a joint missing
     dict(names=NAMES + ["extra"]),                             # a joint too many
     dict(names=["theta1", "theta2", "theta3", "phi1", "phi3"]),  # a wrong name
-    dict(frame_id="rogue"),                                    # another sender
+    dict(frame_id="rogue"),                                    # another frame_id
     dict(frame_id=""),
     dict(position=[1.0] * 4),                                  # wrong lengths
     dict(velocity=[]),

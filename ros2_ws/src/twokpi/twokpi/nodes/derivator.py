@@ -21,7 +21,7 @@ from twokpi.nodes.param_schema import DERIVATOR
 from twokpi.nodes.params import declare
 from twokpi.nodes.qos import CHAIN_INPUT, STREAM
 from twokpi.nodes.runner import parse_node_args, spin_node
-from twokpi.nodes.streams import RawInput, encoder_arrays, encoder_wire, joint_wire
+from twokpi.nodes.streams import encoder_arrays, encoder_wire, joint_wire, raw_input
 from twokpi.nodes.validation import InputGuard, check_encoders
 
 
@@ -36,13 +36,13 @@ class DerivatorNode(Node):
         self.guard = InputGuard(
             self, "/encoders",
             lambda m, now: check_encoders(m, self.names, model.encoder_resolution, now))
-        self.input = RawInput(self.guard, EncoderState, encoder_arrays(encoder_wire(model)))
+        self.input = raw_input(self, EncoderState, "/encoders", self.guard,
+                               encoder_arrays(encoder_wire(model)), self._on_encoders,
+                               CHAIN_INPUT)
         self.pub = self.create_publisher(JointState, "/joint_states", STREAM)
         self.out = joint_wire("/joint_states", model)
-        sub = self.create_subscription(EncoderState, "/encoders", self._on_encoders, CHAIN_INPUT,
-                                       raw=True)
-        self.health = Health(self, [sub], lambda: {"rejected": self.guard.rejected_total},
-                             (self.guard,))
+        self.health = Health(self, [self.input.sub], lambda: {
+            "rejected": self.guard.rejected_total}, (self.guard,), (self.input.senders,))
 
     def _on_encoders(self, data: bytes) -> None:
         taken = self.input.take(data, self.get_clock().now().nanoseconds)

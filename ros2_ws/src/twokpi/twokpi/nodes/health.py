@@ -4,7 +4,8 @@ A node reports one DiagnosticStatus named after itself: OK, WARN or ERROR with a
 message, plus key-values (counters, whether its inputs are connected). It is sent
 when the level or message changes and once a second (wall clock) otherwise, so
 rqt_runtime_monitor, Foxglove or the graph script can follow it. `inputs_connected`
-turns true once every input subscription is matched with a publisher: the graph
+turns true once every input subscription is matched with a publisher and the ROS
+graph names each periodic input's publisher as its sender (nodes/senders.py): the graph
 script waits for that on every node before it starts the physics, and for the
 subscriptions each of its periodic outputs (validation.SENDERS) has matched on the
 publisher's side ("subscribers <topic>"): a message sent before that is lost, and a
@@ -16,7 +17,8 @@ The node sets its own state (`set`: ERROR for a fault, WARN for a degraded mode)
 on top of it, bad input messages rejected by the node's InputGuards within the last
 REJECTION_WINDOW raise the level to at least WARN and are counted per topic and
 reason in the key-values ("rejected <topic> <code>"), beside the messages taken
-("accepted <topic>").
+("accepted <topic>"). A foreign publisher on a periodic input raises it to ERROR, at
+once, naming the intruder ("foreign <topic>": node and GID) while it is there.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from twokpi.nodes.qos import STREAM
+from twokpi.nodes.senders import SenderCheck
 from twokpi.nodes.validation import SENDERS, InputGuard, rejection_counts
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -43,9 +46,12 @@ class Health:
     """The diagnostics of one node; `set(level, message)` on every change of state."""
 
     def __init__(self, node: Node, inputs=(), values: Callable[[], dict] | None = None,
-                 guards: tuple[InputGuard, ...] = ()):
+                 guards: tuple[InputGuard, ...] = (), senders: tuple[SenderCheck, ...] = ()):
         self.node = node
         self.inputs = list(inputs)
+        self.senders = tuple(senders)
+        for check in self.senders:
+            check.on_change = lambda _check: self._refresh()
         self.values = values or dict
         self.guards = tuple(guards)
         self.own = (OK, "running")
@@ -77,7 +83,9 @@ class Health:
         if matched != self._matched:
             self._matched = matched
             self.publish()
-        connected = all(sub.get_publisher_count() > 0 for sub in self.inputs)
+        verdicts = [check.poll().code for check in self.senders]  # each, to report each
+        connected = (all(sub.get_publisher_count() > 0 for sub in self.inputs)
+                     and not any(verdicts))
         if connected != self._connected:
             self._connected = connected
             self.node.destroy_timer(self._input_timer)
@@ -108,6 +116,9 @@ class Health:
 
     def _refresh(self) -> None:
         level, message = self.own
+        for check in self.foreign():
+            level = ERROR
+            message += f"; foreign publisher on {check.topic}: {check.verdict.why}"
         if self._recent_rejections:
             level = max(level, WARN)
             message += (f"; {self._recent_rejections} bad input messages rejected in "
@@ -116,13 +127,19 @@ class Health:
             self.level, self.message = level, message
             self.publish()
 
+    def foreign(self) -> list[SenderCheck]:
+        """The periodic inputs that have a foreign publisher now."""
+        return [check for check in self.senders if check.verdict.code == "foreign"]
+
     def publish(self) -> None:
         status = DiagnosticStatus(level=self.level, name=self.node.get_name(),
                                   message=self.message, hardware_id="twokpi")
         values = {"inputs_connected": self._connected,
                   **{f"subscribers {t}": n for t, n in self._matched.items()}, **self.values(),
                   **{f"accepted {g.topic}": g.accepted for g in self.guards},
-                  **{f"rejected {k}": n for k, n in rejection_counts(*self.guards).items()}}
+                  **{f"rejected {k}": n for k, n in rejection_counts(*self.guards).items()},
+                  **{f"foreign {c.topic}": ", ".join(map(str, c.verdict.intruders))
+                     for c in self.foreign()}}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.node.get_clock().now().to_msg()

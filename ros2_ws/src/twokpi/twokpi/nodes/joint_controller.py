@@ -60,7 +60,7 @@ from twokpi.nodes.param_schema import JOINT_CONTROLLER
 from twokpi.nodes.params import check_multiple, declare
 from twokpi.nodes.qos import CHAIN_INPUT, EVENTS, LATCHED, STREAM
 from twokpi.nodes.runner import parse_node_args, spin_node
-from twokpi.nodes.streams import RawInput, encoder_arrays, encoder_wire, joint_arrays, joint_wire
+from twokpi.nodes.streams import encoder_arrays, encoder_wire, joint_arrays, joint_wire, raw_input
 from twokpi.nodes.validation import (
     InputGuard,
     check_encoders,
@@ -111,26 +111,23 @@ class JointControllerNode(Node):
             lambda m, now: check_encoders(m, self.names, self.model.encoder_resolution, now))
         self.guard_reference = InputGuard(
             self, "/reference", lambda m, now: check_reference(m, self.model, now))
-        self.input_states = RawInput(self.guard_states, JointState,
-                                     joint_arrays(joint_wire("/joint_states", self.model)))
-        self.input_setpoints = RawInput(
-            self.guard_setpoints, JointState,
-            joint_arrays(joint_wire("/joint_velocity_setpoint", self.model),
-                         grid_ns=self.control_ns))
-        self.input_encoders = RawInput(self.guard_encoders, EncoderState,
-                                       encoder_arrays(encoder_wire(self.model)))
         self.pub = self.create_publisher(JointState, "/joint_efforts", STREAM)
         self.out = joint_wire("/joint_efforts", self.model)
         self.pub_stop = self.create_publisher(Bool, "/emergency_stop/active", LATCHED)
         self.pub_stop.publish(Bool(data=False))
-        inputs = [
-            self.create_subscription(JointState, "/joint_states", self._on_joint_state,
-                                     CHAIN_INPUT, raw=True),
-            self.create_subscription(JointState, "/joint_velocity_setpoint", self._on_setpoint,
-                                     STREAM, raw=True),
-            self.create_subscription(EncoderState, "/encoders", self._on_encoders, CHAIN_INPUT,
-                                     raw=True)]
-        self.setpoint_sub = inputs[1]
+        self.input_states = raw_input(
+            self, JointState, "/joint_states", self.guard_states,
+            joint_arrays(joint_wire("/joint_states", self.model)), self._on_joint_state,
+            CHAIN_INPUT)
+        self.input_setpoints = raw_input(
+            self, JointState, "/joint_velocity_setpoint", self.guard_setpoints,
+            joint_arrays(joint_wire("/joint_velocity_setpoint", self.model),
+                         grid_ns=self.control_ns), self._on_setpoint, STREAM)
+        self.input_encoders = raw_input(
+            self, EncoderState, "/encoders", self.guard_encoders,
+            encoder_arrays(encoder_wire(self.model)), self._on_encoders, CHAIN_INPUT)
+        raw = (self.input_states, self.input_setpoints, self.input_encoders)
+        self.setpoint_sub = self.input_setpoints.sub
         self.instants.setpoints_matched = lambda: self.setpoint_sub.get_publisher_count() > 0
         self.create_subscription(ReferenceTrajectory, "/reference", self._on_reference,
                                  LATCHED)
@@ -141,14 +138,15 @@ class JointControllerNode(Node):
         self.create_service(Trigger, "/reset", self._on_reset)
         guards = (self.guard_states, self.guard_setpoints, self.guard_encoders,
                   self.guard_reference)
-        self.health = Health(self, inputs, lambda: {
+        self.health = Health(self, [i.sub for i in raw], lambda: {
             "following": not self.instants.stop.engaged, "stop_reason": self.stop_reason,
             # the control instant the arm began to stop at (-1: following)
             "stopped_since_ns": self.instants.stopped_since_ns,
             "emergency_stop": self.instants.emergency_stop,
             "drive_fault": self.instants.drive_fault,
             "late_answers": self.instants.late_answers, "commands": self.commands,
-            "rejected": sum(g.rejected_total for g in guards)}, guards)
+            "rejected": sum(g.rejected_total for g in guards)}, guards,
+            tuple(i.senders for i in raw))
         self.stop_reason = ""
         if p["mode"] == "lockstep":
             wall = Clock(clock_type=ClockType.STEADY_TIME)

@@ -47,13 +47,14 @@ from twokpi.core.model import load_robot_model
 from twokpi.core.pendulum_control import UP, PendulumDiagnostics
 from twokpi.core.reference_track import ReferenceTrack
 from twokpi.core.safety import ABORTED, DAMPING, SETTLING, STALE_INPUT, ManeuverSupervisor
+from twokpi.core.tf_tree import WORLD
 from twokpi.nodes.convert import NS, ns_to_stamp, seconds_to_ns
 from twokpi.nodes.health import ERROR, OK, WARN, Health
 from twokpi.nodes.param_schema import PENDULUM_CONTROLLER
 from twokpi.nodes.params import check_multiple, declare
 from twokpi.nodes.qos import CHAIN_INPUT, EVENTS, LATCHED, STREAM
 from twokpi.nodes.runner import parse_node_args, spin_node
-from twokpi.nodes.streams import RawInput, joint_arrays, joint_wire
+from twokpi.nodes.streams import joint_arrays, joint_wire, raw_input
 from twokpi.nodes.validation import InputGuard, check_joint_state, check_reference
 
 
@@ -88,8 +89,6 @@ class PendulumControllerNode(Node):
         self.n_arm = len(self.actuated)
         self.guard_states = InputGuard(
             self, "/joint_states", lambda m, now: check_joint_state(m, self.names, now))
-        self.input_states = RawInput(self.guard_states, JointState,
-                                     joint_arrays(joint_wire("/joint_states", self.model)))
         self.guard_reference = InputGuard(
             self, "/reference", lambda m, now: check_reference(m, self.model, now))
         self.steps = 0
@@ -103,17 +102,20 @@ class PendulumControllerNode(Node):
         self.pub_state = self.create_publisher(PendulumState, "/pendulum_state", STREAM)
         self.out_setpoint = joint_wire("/joint_velocity_setpoint", self.model)
         self.pub_mode = self.create_publisher(String, "/pendulum_controller/mode", EVENTS)
-        sub = self.create_subscription(JointState, "/joint_states", self._on_joint_state,
-                                       CHAIN_INPUT, raw=True)
+        self.input_states = raw_input(
+            self, JointState, "/joint_states", self.guard_states,
+            joint_arrays(joint_wire("/joint_states", self.model)), self._on_joint_state,
+            CHAIN_INPUT)
         self.create_subscription(ReferenceTrajectory, "/reference", self._on_reference,
                                  LATCHED)
         self.create_subscription(Bool, "/emergency_stop/active", self._on_emergency_stop,
                                  LATCHED)
         self.create_subscription(Bool, "/drive/fault/active", self._on_drive_fault, LATCHED)
         guards = (self.guard_states, self.guard_reference)
-        self.health = Health(self, [sub], lambda: {
+        self.health = Health(self, [self.input_states.sub], lambda: {
             "control_steps": self.steps, "maneuver": self.track.maneuver, "mode": self.mode,
-            "rejected": sum(g.rejected_total for g in guards)}, guards)
+            "rejected": sum(g.rejected_total for g in guards)}, guards,
+            (self.input_states.senders,))
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.1, self._check_stale, clock=wall)
 
@@ -212,6 +214,7 @@ class PendulumControllerNode(Node):
     def _state_msg(self, stamp_ns, t_rel, ref, diag) -> PendulumState:
         msg = PendulumState()
         msg.header.stamp = ns_to_stamp(stamp_ns)
+        msg.header.frame_id = WORLD  # the frame of h, v_h, u, s and the errors
         msg.mode = self.mode
         msg.maneuver = self.track.maneuver
         msg.t_rel = float(t_rel)

@@ -67,7 +67,7 @@ from twokpi.nodes.param_schema import SIM
 from twokpi.nodes.params import check_multiple, declare
 from twokpi.nodes.qos import LATCHED, STREAM
 from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
-from twokpi.nodes.streams import RawInput, encoder_wire, joint_arrays, joint_wire
+from twokpi.nodes.streams import encoder_wire, joint_arrays, joint_wire, raw_input
 from twokpi.nodes.validation import CLOCK_TOLERANCE_NS, InputGuard, check_joint_array
 from twokpi.sim.pacing import Deadlines, PacingThread
 from twokpi.sim.plant import PybulletPlant
@@ -160,10 +160,9 @@ class SimNode(Node):
         self.guard = InputGuard(
             self, "/joint_efforts",
             lambda m, now: check_joint_array(m, self.actuated, "effort", now))
-        self.input = RawInput(self.guard, JointState,
-                              joint_arrays(joint_wire("/joint_efforts", self.model)))
-        effort_sub = self.create_subscription(JointState, "/joint_efforts", self._on_effort,
-                                              STREAM, raw=True)
+        self.input = raw_input(self, JointState, "/joint_efforts", self.guard,
+                               joint_arrays(joint_wire("/joint_efforts", self.model)),
+                               self._on_effort, STREAM)
         self.create_service(Trigger, "/sim/start", self._on_start)
         self.pub_drive = self.create_publisher(Bool, "/drive/fault/active", LATCHED)
         self.pub_drive.publish(Bool(data=False))
@@ -176,7 +175,7 @@ class SimNode(Node):
         # Re-entrant: a drive fault found by the pacing thread (under the lock) is
         # reported at once, and the report reads the timing figures (under the lock).
         self._lock = threading.RLock()
-        self.health = Health(self, [effort_sub], lambda: {
+        self.health = Health(self, [self.input.sub], lambda: {
             "sim_time": self.t_ns / 1e9, "commands_applied": self.commands_applied,
             "commands_rejected": self.guard.rejected_total,
             "lockstep_timeouts": self.lockstep_timeouts,
@@ -184,7 +183,7 @@ class SimNode(Node):
             "drive_last_command_ns": -1 if self.drive.last_command_ns is None
             else self.drive.last_command_ns,  # -1 like drive_fault_at_ns: none yet
             "realtime_instants_dropped": self._pacing.deadlines.dropped if self._pacing else 0,
-            "timing": json.dumps(self._timing_summary())}, (self.guard,))
+            "timing": json.dumps(self._timing_summary())}, (self.guard,), (self.input.senders,))
         self.t_ns = 0
         self.measurement_index = 0
         self.awaiting_ns: int | None = None
@@ -212,7 +211,8 @@ class SimNode(Node):
         """The whole chain is there: encoders read, set-points and efforts published."""
         return (self.pub_encoders.get_subscription_count() > 0
                 and self.count_publishers("/joint_velocity_setpoint") > 0
-                and self.count_publishers("/joint_efforts") > 0)
+                and self.count_publishers("/joint_efforts") > 0
+                and self.input.senders.poll().code == "")
 
     def _on_start(self, request, response: Trigger.Response) -> Trigger.Response:
         response.success = self.paused

@@ -33,7 +33,7 @@ from twokpi.analysis.outcome import Outcome, swing_time_of
 from twokpi.core.safety import ABORTED, DAMPING, SETTLING
 from twokpi.nodes.convert import NS, stamp_to_ns
 from twokpi.nodes.qos import STREAM
-from twokpi.nodes.validation import SENDERS
+from twokpi.nodes.senders import SenderCheck
 
 #: The nodes whose ERROR on /diagnostics ends a manoeuvre as failed.
 CONTROLLERS = ("joint_controller", "pendulum_controller", "sim")
@@ -54,9 +54,12 @@ class SwingClient(Node):
         self.settle_time = settle_time
         self.progress = progress or (lambda line: None)
         self.client = self.create_client(PlanManeuver, "/plan")
+        self.effort_senders = SenderCheck(self, "/joint_efforts")
         self._streams = (
             self.create_subscription(PendulumState, "/pendulum_state", self._on_state, STREAM),
-            self.create_subscription(JointState, "/joint_efforts", self._on_effort, STREAM))
+            self.create_subscription(JointState, "/joint_efforts", self._on_effort, STREAM,
+                                     event_callbacks=self.effort_senders.event_callbacks()))
+        self.effort_senders.attach(self._streams[1])
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, STREAM)
         self.create_subscription(Clock, "/clock", self._on_clock, STREAM)
         self.last_clock_wall = time.monotonic()
@@ -190,8 +193,8 @@ class SwingClient(Node):
             self.done = True
 
     def _on_effort(self, msg: JointState) -> None:
-        if msg.header.frame_id != SENDERS["/joint_efforts"]:
-            return  # not the joint controller's (a rogue's, rejected by the simulator too)
+        if self.effort_senders.check().code:
+            return  # maybe not the joint controller's (the simulator refuses it too)
         if self.future is None:
             self._heard.add("/joint_efforts")
         elif self._waiting_for_answer():

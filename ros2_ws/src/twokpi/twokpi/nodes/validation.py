@@ -11,14 +11,13 @@ or None with a reason code and a sentence:
   within the limits, not starting before it arrives;
 and every stamp neither in the future nor too far in the past of the node's sim time.
 
-Each stream has one sender: a node puts its name in the header.frame_id of what it
-publishes on the topics of SENDERS, and a receiver takes a message on such a topic only
-from the node named there. Jazzy's rclpy gives a subscriber no publisher id (its message
-info has no publisher_gid, and its EventsExecutor cannot deliver message info at all),
-so this is how a second publisher (a second controller started by mistake, a test tool,
-a teleop node) is told apart: its messages are rejected as "foreign", counted, and never used, while
-the genuine stream goes on. It guards against mistakes, not attacks: without SROS2
-security nothing stops a node from claiming another's name.
+Each periodic stream has one sender (SENDERS): a receiver takes its samples only while
+the topic's publishers, as the ROS graph lists them, are exactly that node
+(nodes/senders.py); a second publisher (a second controller started by mistake, a test
+tool, a teleop node) makes the topic "foreign" until it leaves: its samples and the
+genuine ones are refused alike, since nothing in a sample tells them apart, and the
+node stops the arm as for any lost input. It guards against mistakes, not attacks:
+without SROS2 security nothing stops a node from taking another's name.
 
 Codes: names, length, nonfinite, future, past, resolution, direction, content, foreign;
 a node adds its own through its check or InputGuard.reject (grid, order).
@@ -56,7 +55,7 @@ REFERENCE_MAX_AGE_NS = 10_000_000_000
 MODEL_TOLERANCE = 1e-9
 #: Wall seconds between two logs of rejected messages on one input.
 LOG_INTERVAL = 2.0
-#: The node that sends each periodic stream (its name in header.frame_id).
+#: The node that publishes each periodic stream: the one publisher its receivers accept.
 SENDERS = {"/encoders": "sim", "/joint_states": "derivator",
            "/joint_velocity_setpoint": "pendulum_controller",
            "/joint_efforts": "joint_controller"}
@@ -212,15 +211,13 @@ def _reference_content(ref: Reference, model: RobotModel) -> tuple[str, str]:
 class InputGuard:
     """Checks one input topic of a node; counts and logs what it rejects.
 
-    `check(msg, now_ns)` is one of the functions above (bound to the node's names); on
-    a topic of SENDERS only the messages of its sender are taken.
+    `check(msg, now_ns)` is one of the functions above (bound to the node's names).
     """
 
     def __init__(self, node: Node, topic: str, check: Callable[[Any, int | None], Checked]):
         self.node = node
         self.topic = topic
         self._check = check
-        self.sender = SENDERS.get(topic)
         self.accepted = 0
         self.rejected: Counter[str] = Counter()
         self._next_log = 0.0
@@ -228,11 +225,7 @@ class InputGuard:
 
     def check(self, msg, now_ns: int | None):
         """The message's values, or None (counted and logged) if it must not be used."""
-        if self.sender is not None and msg.header.frame_id != self.sender:
-            values, code, why = None, "foreign", (f"sent by {msg.header.frame_id!r}, "
-                                                  f"not by {self.sender!r}")
-        else:
-            values, code, why = self._check(msg, now_ns)
+        values, code, why = self._check(msg, now_ns)
         if values is None:
             self.reject(code, why)
             return None
