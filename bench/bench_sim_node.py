@@ -32,10 +32,11 @@ from twokpi_interfaces.msg import EncoderState  # noqa: E402
 
 
 class RestController(Node):
-    """Answers each control-instant measurement with the hanging rest torque."""
+    """Answers each control-instant measurement with the hanging rest torque, as the
+    joint controller (the name the simulator takes efforts from)."""
 
     def __init__(self, context, control_ns: int, effort):
-        super().__init__("rest_controller", context=context)
+        super().__init__("joint_controller", context=context)
         self.control_ns, self.effort = control_ns, list(map(float, effort))
         self.names = list(load_robot_model().actuated_names)
         self.pub = self.create_publisher(JointState, "/joint_efforts", STREAM)
@@ -46,7 +47,6 @@ class RestController(Node):
         if stamp_to_ns(msg.header.stamp) % self.control_ns == 0:
             out = JointState(name=self.names, effort=self.effort)
             out.header.stamp = msg.header.stamp
-            out.header.frame_id = "joint_controller"  # the sender a simulator may insist on
             self.pub.publish(out)
 
 
