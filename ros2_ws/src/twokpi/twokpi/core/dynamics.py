@@ -40,6 +40,9 @@ class NominalDynamics(Protocol):
     #: the manipulator's links, the columns of mass_regressor
     links: tuple[str, ...]
 
+    def prepare_mass_regressor(self) -> None:
+        """Make now what mass_regressor needs (tens of ms), not at its first call."""
+
     def mass_regressor(self, q5, qd5, qdd5) -> np.ndarray:
         """Y (n, len(links)): τ(s) = τ(1) + Y (s − 1) for links weighing s times the
         nominal (the robust joint velocity loop, core/joint_control.py)."""

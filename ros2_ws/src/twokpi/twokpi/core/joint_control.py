@@ -135,6 +135,9 @@ class RobustVelocityController(JointVelocityController):
         self.deadband = float(deadband)
         self.settle_time = float(settle_time)
         self.dynamics = dynamics
+        # Loaded lazily it stalled the joint controller for 40 ms at the arm's first
+        # motion, and the drive braked.
+        dynamics.prepare_mass_regressor()
         self.alpha = control_period / identification_time
         self.theta_max = float(theta_max)
         self.regularisation = float(regularisation)

@@ -50,7 +50,7 @@ class PybulletDynamics:
                  links: Sequence[str] = ()):
         self.urdf_path = urdf_path
         self.links = tuple(links)
-        self._doubled: list[int] | None = None  # bodies of mass_regressor, made on first use
+        self._doubled: list[int] | None = None  # bodies of mass_regressor (prepare_...)
         self._cid = pybullet.connect(pybullet.DIRECT)
         pybullet.setGravity(0.0, 0.0, -g, physicsClientId=self._cid)
         with _quiet_stdout():
@@ -112,6 +112,23 @@ class PybulletDynamics:
         return out
 
 
+    def prepare_mass_regressor(self) -> None:
+        """Load what mass_regressor needs, one model per link with that link's mass
+        doubled: 20 to 40 ms here, up to the drive's command timeout, so a control
+        loop does it at start-up, not at the first instant that needs the regressor."""
+        if self._doubled is not None:
+            return
+        self._doubled = []
+        for name in self.links:
+            with _quiet_stdout():
+                body = pybullet.loadURDF(self.urdf_path, useFixedBase=True,
+                                         flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+                                         physicsClientId=self._cid)
+            link = self._link_index[name]
+            mass = pybullet.getDynamicsInfo(body, link, physicsClientId=self._cid)[0]
+            pybullet.changeDynamics(body, link, mass=2.0 * mass, physicsClientId=self._cid)
+            self._doubled.append(body)
+
     def mass_regressor(self, q5, qd5, qdd5) -> np.ndarray:
         """Y (n, len(links)), column l: the inverse-dynamics torques per unit of relative
         error of link l's mass (its centre of mass and inertia kept), so that a robot
@@ -121,18 +138,7 @@ class PybulletDynamics:
         the inertia terms, which do not depend on it): the column is the torque of a
         model with that link's mass doubled minus the nominal one, both at (q, q̇, q̈).
         """
-        if self._doubled is None:
-            self._doubled = []
-            for name in self.links:
-                with _quiet_stdout():
-                    body = pybullet.loadURDF(self.urdf_path, useFixedBase=True,
-                                             flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
-                                             physicsClientId=self._cid)
-                link = self._link_index[name]
-                mass = pybullet.getDynamicsInfo(body, link, physicsClientId=self._cid)[0]
-                pybullet.changeDynamics(body, link, mass=2.0 * mass,
-                                        physicsClientId=self._cid)
-                self._doubled.append(body)
+        self.prepare_mass_regressor()
         q, qd, qdd = self._lists(q5, qd5, qdd5)
         nominal = np.array(pybullet.calculateInverseDynamics(self._body, q, qd, qdd,
                                                              physicsClientId=self._cid))
