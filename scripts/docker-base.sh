@@ -47,7 +47,6 @@ build() {
     say "$tag is up to date"
     return
   fi
-  wait_quiet
   local tar
   tar=$(mktemp --suffix=.tar)
   say "mmdebstrap bookworm: $*"

@@ -36,7 +36,6 @@ if [ $registry = 0 ]; then
   scripts/docker-base.sh
   args=(--build-arg BASE_IMAGE=twokpi-base:bookworm --build-arg BUILD_BASE_IMAGE=twokpi-base:bookworm-build)
 fi
-wait_quiet
 say "building twokpi:$tag"
 start=$SECONDS
 # --network host: the daemon has no bridge network (docker-common.sh), and nothing in

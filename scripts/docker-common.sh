@@ -47,15 +47,3 @@ ensure_engine() {
     sleep 0.5
   done
 }
-
-# Wait while someone measures on this machine (a file in /tmp/twokpi-quiet): the heavy
-# steps (mmdebstrap, build, the graph) would disturb a benchmark. At most 20 min; not in
-# CI, which has the machine to itself.
-wait_quiet() {
-  [ "${CI:-}" = true ] && return 0
-  local dir=/tmp/twokpi-quiet deadline=$((SECONDS + 1200))
-  while [ -n "$(ls -A "$dir" 2>/dev/null)" ] && [ $SECONDS -lt $deadline ]; do
-    say "waiting: $dir is not empty (a measurement runs)"
-    sleep 30
-  done
-}

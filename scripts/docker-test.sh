@@ -20,7 +20,6 @@ docker=$(docker_cli)
 compose=$(compose_cli)
 ensure_engine
 scripts/docker-build.sh
-wait_quiet
 say "the compose graph ($compose)"
 TWOKPI_DOCKER=$docker TWOKPI_COMPOSE=$compose \
   exec .venv/bin/python -m pytest tests/unit/test_docker.py "$@"
