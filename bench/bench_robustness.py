@@ -23,14 +23,14 @@ robustness_sweep.png and robustness_mc.png.
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import benchlib
 from twokpi.analysis.outcome import TOLERANCE_DEG
-from twokpi.core.joint_control import VELOCITY_LOOPS
 from twokpi.sweep import plots, summary
 from twokpi.sweep.cases import MonteCarloRanges, grid_cases, monte_carlo_cases
-from twokpi.sweep.params import PARAMETERS, defaults, format_value
+from twokpi.sweep.params import PARAMETERS, ParameterError, defaults, format_value
 from twokpi.sweep.runner import dask_client, run_with_progress
 
 NAME = "robustness"
@@ -105,6 +105,16 @@ def breaking_points(sweeps: dict, by_id: dict) -> dict:
     return out
 
 
+def _law(name: str):
+    """An argparse type: a law's name, checked as the sweeps check it (core/plugins.py)."""
+    def parse(text: str) -> str:
+        try:
+            return PARAMETERS[name].parse(text)
+        except ParameterError as err:
+            raise argparse.ArgumentTypeError(str(err)) from None
+    return parse
+
+
 def main(argv=None) -> int:
     p = benchlib.parser(NAME, __doc__.split("\n")[0])
     p.add_argument("--runs", type=int, default=60, help="Monte-Carlo runs (default 60)")
@@ -118,8 +128,12 @@ def main(argv=None) -> int:
     p.add_argument("--tilt", type=float, default=5.0, help="degrees (default 5)")
     p.add_argument("--loop-tau", type=float, default=0.066,
                    help="time constant of the joint velocity loop, s (default 0.066, paper)")
-    p.add_argument("--velocity-loop", choices=sorted(VELOCITY_LOOPS), default="paper",
-                   help="the joint velocity loop (default paper)")
+    p.add_argument("--velocity-loop", type=_law("velocity_loop"), default="paper",
+                   help="the joint velocity loop, by the joint controller's name for it "
+                        "(default paper; docs/extending.md)")
+    p.add_argument("--pendulum-law", type=_law("pendulum_law"), default="paper",
+                   help="the pendulum law, by the pendulum controller's name for it "
+                        "(default paper; docs/extending.md)")
     p.add_argument("--no-sweep", action="store_true")
     p.add_argument("--no-plot", action="store_true")
     args = p.parse_args(argv)
@@ -132,7 +146,7 @@ def main(argv=None) -> int:
     runs, hold, t_after = (4, 0.5, 0.6) if args.smoke else (args.runs, args.hold, 1.0)
     sweeps = {} if args.no_sweep else (SMOKE_SWEEPS if args.smoke else SWEEPS)
     fixed = {"hold": hold, "t_after": t_after, "loop_tau": args.loop_tau,
-             "velocity_loop": args.velocity_loop}
+             "velocity_loop": args.velocity_loop, "pendulum_law": args.pendulum_law}
     cases = [{**c, "kind": "monte_carlo"} for c in monte_carlo_cases(runs, args.seed, ranges,
                                                                       fixed)]
     cases += sweep_cases(sweeps, {**fixed, "seed": args.seed})
@@ -144,6 +158,7 @@ def main(argv=None) -> int:
         "maneuver": "up_hold_down", "hold_s": hold, "seed": args.seed,
         "tolerance_deg": TOLERANCE_DEG, "wall_s": wall, "workers": args.workers,
         "loop_tau_s": args.loop_tau, "velocity_loop": args.velocity_loop,
+        "pendulum_law": args.pendulum_law,
         "monte_carlo": {**summary.summarize(mc), "ranges": ranges.described(),
                         "failures": [r for r in mc if not r["success"]],
                         "runs_detail": mc},

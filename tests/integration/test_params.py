@@ -89,7 +89,11 @@ def test_setting_the_simulator_mass_scale_is_refused(executor):
      r"constant \(s\)\)$"),
     ("derivator", {"tau": 1}, r"parameter 'tau' of node 'derivator': .* 1\.0, not 1\)$"),
     ("joint_controller", {"velocity_loop": "pid"},
-     r"'velocity_loop' of node 'joint_controller' is 'pid', not one of paper"),
+     r"^parameter 'velocity_loop' of node 'joint_controller': unknown velocity loop 'pid': "
+     r"choose one of paper, robust"),
+    ("pendulum_controller", {"law": "twokpi.core.joint_control:JointVelocityController"},
+     r"^parameter 'law' of node 'pendulum_controller': pendulum law '.*' \(twokpi\.core\."
+     r"joint_control\.JointVelocityController\) has no method update"),
     ("sim", {"mode": "fast"}, r"'mode' of node 'sim' is 'fast', not one of lockstep, realtime"),
     ("sim", {"initial_phi": [0.1]}, r"'initial_phi' of node 'sim' has 1 values, not 2"),
     ("sim", {"initial_phi": [0.1, 4.0]}, r"'initial_phi' of node 'sim' is \[0\.1, 4\.0\]"),

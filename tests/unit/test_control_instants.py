@@ -132,6 +132,18 @@ def test_an_emergency_stop_or_a_drive_fault_stops_the_arm_until_cleared(halt):
     assert a.stop is None and c.stopped_since_ns == -1
 
 
+def test_a_failed_velocity_loop_stops_the_arm_from_its_instant_on_for_good():
+    c = _instants(realtime=True)
+    following = _follow(c, 0, v=0.5)
+    a = c.law_failed(following, "velocity loop 'mine' raised ZeroDivisionError")
+    assert a.stamp_ns == 0 and a.stop[0] == ERROR
+    assert "velocity loop 'mine' raised ZeroDivisionError: arm stopped" in a.stop[1]
+    assert c.stopped_since_ns == 0
+    np.testing.assert_array_equal(a.qd_set, [0.1] * 3)  # the ramp from the arm's speed
+    assert np.all(a.qdd_set < 0.0)
+    assert _follow(c, PERIOD).stop == a.stop  # latched: fresh inputs do not release it
+
+
 def test_a_set_point_too_late_for_its_instant_is_still_the_newest_one_to_follow():
     c = _instants(realtime=True)
     c.on_encoders(0, COUNTS, 0.0)

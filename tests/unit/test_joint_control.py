@@ -142,7 +142,8 @@ def test_velocity_step_has_the_66_ms_time_constant(model, dynamics):
 def test_unknown_velocity_loop_is_refused_with_the_choices():
     from twokpi.core.joint_control import make_velocity_loop
 
-    with pytest.raises(ValueError, match="unknown velocity_loop 'pid'.*paper"):
+    with pytest.raises(ValueError, match="unknown velocity loop 'pid': choose one of paper, "
+                                         "robust"):
         make_velocity_loop("pid", [1.0, 1.0, 1.0], [30.0, 40.0, 25.0], 0.012)
 
 

@@ -156,8 +156,9 @@ def test_joint_controller_refuses_an_unknown_velocity_loop_at_start_up(ros_env):
     bad = subprocess.run([str(script), "--ros-args", "-p", "velocity_loop:=pid"], text=True,
                          capture_output=True, env=ros_env, timeout=60)
     assert bad.returncode == 2, bad.stderr
-    assert ("parameter 'velocity_loop' of node 'joint_controller' is 'pid', not one of "
-            "paper, robust") in bad.stderr
+    assert ("parameter 'velocity_loop' of node 'joint_controller': unknown velocity loop "
+            "'pid': choose one of paper, robust") in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1, bad.stderr
     assert "Traceback" not in bad.stderr
     code = ("import rclpy; from twokpi.nodes.joint_controller import JointControllerNode;"
             "from twokpi_bringup import params_file;"

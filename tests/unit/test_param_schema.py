@@ -61,8 +61,8 @@ def test_descriptor_carries_the_range_and_the_choices():
         tau.bounds
     chunk = next(s for s in NODES["recorder"] if s.name == "chunk_size")
     assert descriptor(chunk).integer_range[0].to_value == chunk.bounds[1]
-    loop = next(s for s in NODES["joint_controller"] if s.name == "velocity_loop")
-    assert descriptor(loop).additional_constraints == "one of: " + ", ".join(loop.choices)
+    mode = next(s for s in NODES["joint_controller"] if s.name == "mode")
+    assert descriptor(mode).additional_constraints == "one of: " + ", ".join(mode.choices)
     phi = next(s for s in NODES["sim"] if s.name == "initial_phi")
     assert not descriptor(phi).floating_point_range  # rcl ranges are for scalars
     assert "2 values" in descriptor(phi).additional_constraints

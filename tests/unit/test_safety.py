@@ -188,6 +188,14 @@ def test_supervisor_holds_the_abort_while_the_emergency_stop_is_active():
         ManeuverSupervisor(abort_angle=4.0)
 
 
+def test_supervisor_aborts_for_good_once_the_pendulum_law_failed():
+    sup = ManeuverSupervisor(abort_angle=0.35)
+    why = "pendulum law 'mine' raised ZeroDivisionError: float division by zero"
+    assert _step(sup, law_fault=why) and sup.mode == ABORTED and sup.reason == why
+    for _ in range(3):  # the arm at rest, no swing: still not run again
+        assert not _step(sup, law_fault=why) and not sup.following
+
+
 def test_swing_energy_and_amplitude(model):
     damper = SwingDamper(model.l_h, model.g)
     s, zero = np.zeros(3), np.zeros(3)

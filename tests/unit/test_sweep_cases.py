@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from twokpi.core.joint_control import VELOCITY_LOOPS
+from twokpi.core.plugins import VELOCITY_LOOPS, names
 from twokpi.sweep.cases import DRAWN, MonteCarloRanges, grid_cases, monte_carlo_cases
 from twokpi.sweep.params import (
     PARAMETERS,
@@ -48,14 +48,15 @@ def test_setting_a_drawn_parameter_fixes_it_and_leaves_the_other_draws():
 
 
 def test_grid_is_the_full_product_named_by_its_varied_values():
-    cases = grid_cases({"loop_tau": [0.066, 0.033], "velocity_loop": sorted(VELOCITY_LOOPS),
+    loops = names(VELOCITY_LOOPS)
+    cases = grid_cases({"loop_tau": [0.066, 0.033], "velocity_loop": loops,
                         "mass": [0.9, 1.0, 1.1]}, {"hold": 1.5})
-    assert len(cases) == 2 * len(VELOCITY_LOOPS) * 3
+    assert len(cases) == 2 * len(loops) * 3
     assert len({c["id"] for c in cases}) == len(cases)
     first = cases[0]
-    assert first["id"] == f"loop_tau=0.066,velocity_loop={sorted(VELOCITY_LOOPS)[0]},mass=0.9"
+    assert first["id"] == f"loop_tau=0.066,velocity_loop={loops[0]},mass=0.9"
     assert first["params"] == {**defaults(), "hold": 1.5, "loop_tau": 0.066, "mass": 0.9,
-                               "velocity_loop": sorted(VELOCITY_LOOPS)[0]}
+                               "velocity_loop": loops[0]}
 
 
 def test_ids_keep_values_exact():
@@ -78,9 +79,16 @@ def test_parameters_are_checked():
         MonteCarloRanges(mass_error=1.0).check()
 
 
-def test_velocity_loop_choices_come_from_the_joint_controller(monkeypatch):
-    monkeypatch.setitem(VELOCITY_LOOPS, "other", VELOCITY_LOOPS["paper"])
-    assert parse_set(["velocity_loop=other"]) == {"velocity_loop": "other"}
+def test_laws_are_the_names_the_nodes_take():
+    """Any name the plug-in groups know, or module:Class; a bad one before any case runs."""
+    assert parse_set(["velocity_loop=robust", "pendulum_law=paper"]) == {
+        "velocity_loop": "robust", "pendulum_law": "paper"}
+    mine = "twokpi.core.pendulum_control:PendulumController"
+    assert parse_vary([f"pendulum_law=paper,{mine}"]) == {"pendulum_law": ["paper", mine]}
+    with pytest.raises(ParameterError, match="pendulum_law=pid: unknown pendulum law 'pid'"):
+        parse_set(["pendulum_law=pid"])
+    with pytest.raises(ParameterError, match="has no method torque"):
+        parse_set([f"velocity_loop={mine}"])
 
 
 def _result(ok: bool) -> dict:

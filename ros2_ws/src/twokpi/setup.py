@@ -20,6 +20,14 @@ console_scripts = {
     "twokpi-sweep": "twokpi.cli.sweep:main",
 }
 
+# The control laws, found by name the same way as a user's (core/plugins.py,
+# docs/extending.md).
+plugin_entry_points = {
+    "twokpi.pendulum_laws": ["paper = twokpi.core.pendulum_control:PendulumController"],
+    "twokpi.velocity_loops": ["paper = twokpi.core.joint_control:JointVelocityController",
+                              "robust = twokpi.core.joint_control:RobustVelocityController"],
+}
+
 setup(
     name=package_name,
     version="0.1.0",
@@ -34,5 +42,6 @@ setup(
     maintainer_email="twokpi@example.org",
     description="The 2kpi juggling robot stack (paper: 2kpi, the juggling robot).",
     license="BSD-3-Clause",
-    entry_points={"console_scripts": [f"{k} = {v}" for k, v in console_scripts.items()]},
+    entry_points={"console_scripts": [f"{k} = {v}" for k, v in console_scripts.items()],
+                  **plugin_entry_points},
 )

@@ -50,6 +50,9 @@ derivator:
 
 pendulum_controller:
   ros__parameters:
+    # The pendulum law, §5.2's place: paper (the paper's, core/pendulum_control.py), a
+    # user's entry point of twokpi.pendulum_laws, or module:Class (docs/extending.md).
+    law: paper
     tau1: 0.150                  # s, |sigma1| / g
     tau2: 0.225                  # s, |sigma2| / g
     tau3: 0.675                  # s, |sigma3| / g (position correction, eq. 7)
@@ -62,8 +65,9 @@ joint_controller:
     # control instant by the next measurement, lockstep waits for its inputs.
     mode: lockstep
     loop_time_constant: 0.066    # s, high-gain velocity loop (paper §6.1)
-    # Joint velocity loop: paper (the paper's proportional loop) or robust (the same with
-    # on-line re-estimation of the links' masses; docs/robustness.md).
+    # Joint velocity loop: paper (the paper's proportional loop), robust (the same with
+    # on-line re-estimation of the links' masses; docs/robustness.md), a user's entry
+    # point of twokpi.velocity_loops, or module:Class (docs/extending.md).
     velocity_loop: robust
     # s without a set-point or joint states: fault, stop the arm. Three control periods,
     # as the drive's command_timeout: the fault is known (/diagnostics) 48 ms after the

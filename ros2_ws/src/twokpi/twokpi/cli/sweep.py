@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from twokpi.analysis.outcome import TOLERANCE_DEG
+from twokpi.core import plugins
 from twokpi.sweep import cases as sweep_cases
 from twokpi.sweep import plots, summary
 from twokpi.sweep.case_run import MANEUVER
@@ -47,7 +48,7 @@ class _Parser(argparse.ArgumentParser):
 def _parameter_list() -> str:
     return "parameters (--set, --vary):\n" + "\n".join(
         f"  {p.name:<14s}{p.help} (default {p.default}"
-        + (f"; one of {', '.join(p.choices())})" if p.choices else ")")
+        + (f"; one of {', '.join(plugins.names(p.law))} or module:Class)" if p.law else ")")
         for p in PARAMETERS.values())
 
 

@@ -11,7 +11,9 @@ stamps:
 - set-points or joint states stale, the newest more than `stale_ns` older than the
   instant: ERROR (without joint states the arm is measured from the encoders,
   core/safety.CountFallback);
-- emergency stop, or the drive faulted (its brakes hold the arm): ERROR, until reset.
+- emergency stop, or the drive faulted (its brakes hold the arm): ERROR, until reset;
+- the velocity loop failed (`law_failed`: it raised, or its torques were not finite):
+  ERROR, latched for the node's life (the law is not run again).
 
 When an instant is answered without its inputs depends on the simulator's mode:
 - realtime: by its deadline, the next measurement (the simulator applies then whatever
@@ -32,7 +34,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -74,6 +76,7 @@ class ControlInstants:
         self.last_setpoint_wall = -float("inf")  # set-point came
         self.emergency_stop = False
         self.drive_fault = False
+        self.law_fault = ""  # why the velocity loop cannot be trusted any more
         self.late_answers = 0
         #: Whether a set-point publisher is matched (the node's subscription knows).
         self.setpoints_matched: Callable[[], bool] = lambda: False
@@ -159,6 +162,8 @@ class ControlInstants:
             return ERROR, "drive fault: the drive's brakes hold the arm (call /reset)"
         if self.emergency_stop:
             return ERROR, "emergency stop (call /reset to resume)"
+        if self.law_fault:
+            return ERROR, f"{self.law_fault}: arm stopped (restart the joint controller)"
         for watch, what in ((self.joint_states_watch, "joint states"),
                             (self.setpoints_watch, "velocity set-points")):
             if not watch.seen:
@@ -169,13 +174,10 @@ class ControlInstants:
         return None
 
     def _answer(self, stamp_ns: int, q, qd, late: bool = False) -> Answer:
-        n = self.n_arm
         stop = self.stop_reason(stamp_ns)
         t = stamp_ns / 1e9
         if stop is not None:
-            if not self.stop.engaged:
-                self.stop.engage(t, q[:n], qd[:n])
-            qd_set, qdd_set = self.stop.setpoint(t, q[:n])
+            qd_set, qdd_set = self._stopping(t, q, qd)
         else:
             self.stop.release()
             qd_set, qdd_set = self.setpoints.get(stamp_ns, self.last_setpoint), None
@@ -185,6 +187,20 @@ class ControlInstants:
             for k in [k for k in buffer if k <= stamp_ns]:
                 del buffer[k]
         return Answer(stamp_ns, q, qd, qd_set, qdd_set, stop, late)
+
+    def law_failed(self, answer: Answer, why: str) -> Answer:
+        """The velocity loop failed on `answer` (a following one): the same instant
+        answered as a stop, and every one after it (`law_fault`, latched)."""
+        self.law_fault = why
+        qd_set, qdd_set = self._stopping(answer.stamp_ns / 1e9, answer.q, answer.qd)
+        return replace(answer, qd_set=qd_set, qdd_set=qdd_set,
+                       stop=self.stop_reason(answer.stamp_ns))
+
+    def _stopping(self, t: float, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        n = self.n_arm
+        if not self.stop.engaged:
+            self.stop.engage(t, q[:n], qd[:n])
+        return self.stop.setpoint(t, q[:n])
 
 
 def _trim(buffer: OrderedDict) -> None:

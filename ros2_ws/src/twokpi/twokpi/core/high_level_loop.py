@@ -4,15 +4,19 @@ Measured joint angles and velocities → H, V_H, S through the kinematics and l_
 the §5.2 controller → the Cartesian velocity set-point V of S → joint velocity
 set-points through the arm's Jacobian (`velocity_map`). The manipulator model enters
 only through its geometry (the Jacobian), as the paper's robustness argument requires.
+The §5.2 controller is the pendulum law named `law`, found through the entry-point
+group plugins.PENDULUM_LAWS ("paper": pendulum_control.PendulumController) or as
+module:Class (docs/extending.md).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from twokpi.core import plugins
 from twokpi.core.kinematics import jacobian_s, pendulum_state
 from twokpi.core.model import RobotModel
-from twokpi.core.pendulum_control import PendulumController, PendulumDiagnostics
+from twokpi.core.pendulum_control import PAPER_TAU, PendulumDiagnostics
 from twokpi.core.reference import ReferenceSample
 from twokpi.core.velocity_map import joint_velocity_setpoint
 
@@ -25,12 +29,14 @@ class PendulumLoop:
     per 12 ms control period. `joint_setpoint` runs at each control instant.
     """
 
-    def __init__(self, model: RobotModel, tau=(0.150, 0.225, 0.675),
-                 measurement_period: float = 0.004):
+    def __init__(self, model: RobotModel, tau=PAPER_TAU, measurement_period: float = 0.004,
+                 law: str = "paper"):
         self.model = model
         self.n_arm = len(model.actuated_names)
         self.measurement_period = measurement_period
-        self.controller = PendulumController(model.l_h, model.g, tau)
+        #: the law, made as Law(l_H, g, (τ1, τ2, τ3)); plugins.LawError if it cannot be
+        self.controller = plugins.make(plugins.PENDULUM_LAWS, law, model.l_h, model.g,
+                                       tuple(tau))
 
     def measure(self, q5, qd5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(H, V_H, S) of a joint state, through the arm's kinematics and l_H."""

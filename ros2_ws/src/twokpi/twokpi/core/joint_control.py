@@ -17,15 +17,18 @@ Without a plan the arm holds a pose: set-point (q_hold − q)/τ_hold (a weak po
 correction, so that it does not drift; zero at the pose) and the nominal gravity torque
 at the held pose as the reference torque.
 
-Two loops, chosen by name (VELOCITY_LOOPS, the joint controller's `velocity_loop`): the
-paper's proportional one, and "robust", the same loop with on-line re-estimation of the
-links' masses (RobustVelocityController; why this one: docs/robustness.md).
+The loop is chosen by name (the joint controller's `velocity_loop`), through the
+entry-point group core/plugins.VELOCITY_LOOPS, where a user's loop is found too
+(docs/extending.md): "paper", the paper's proportional loop, and "robust", the same
+loop with on-line re-estimation of the links' masses (RobustVelocityController; why
+this one: docs/robustness.md).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from . import plugins
 from .reference import Reference, ReferenceSample
 
 #: Time constant of the velocity loop (s), paper §6.1.
@@ -43,11 +46,13 @@ def velocity_gains(inertia_diagonal, loop_tau: float = LOOP_TAU) -> np.ndarray:
 class JointVelocityController:
     """τ = τ^r + K (q̇_set − q̇), clipped to ±effort_limit (actuated joints only).
 
-    The paper's loop ("paper" in VELOCITY_LOOPS): proportional, stateless. Every loop
-    takes the same inputs at a control instant: the arm's measured speeds q̇, their
+    The paper's loop ("paper" in plugins.VELOCITY_LOOPS): proportional, stateless. Every
+    loop takes the same inputs at a control instant: the arm's measured speeds q̇, their
     set-points, τ^r, and optionally `joints` = (q, q̇) of all joints as measured and
     `motion`, the plan's sample τ^r was taken from (held_reference_sample); without
-    `motion` (the arm stopping, or held without a plan) every loop is this one.
+    `motion` (the arm held without a plan) every loop is this one. While the arm is
+    stopped or the pendulum recovers, the joint controller runs this loop itself,
+    whichever is chosen.
     """
 
     #: whether the loop needs the nominal model (make_velocity_loop's `dynamics`)
@@ -196,23 +201,14 @@ class RobustVelocityController(JointVelocityController):
         return tau
 
 
-#: The velocity loops the joint controller can run, by the name of its `velocity_loop`
-#: parameter.
-VELOCITY_LOOPS = {"paper": JointVelocityController, "robust": RobustVelocityController}
-
-
 def make_velocity_loop(name: str, gains, effort_limit, control_period: float,
                        dynamics=None):
-    """The velocity loop called `name` (ValueError, listing the choices, if unknown);
-    `dynamics` (a NominalDynamics) for the loops that need the nominal model."""
-    try:
-        cls = VELOCITY_LOOPS[name]
-    except KeyError:
-        raise ValueError(f"unknown velocity_loop {name!r}: choose one of "
-                         f"{', '.join(sorted(VELOCITY_LOOPS))}") from None
-    if cls.needs_dynamics:
-        return cls(gains, effort_limit, control_period, dynamics=dynamics)
-    return cls(gains, effort_limit, control_period)
+    """The velocity loop called `name` (an entry point of plugins.VELOCITY_LOOPS or
+    module:Class; plugins.LawError in one line if it cannot be had); `dynamics` (a
+    NominalDynamics) for the loops that need the nominal model."""
+    needs = getattr(plugins.load(plugins.VELOCITY_LOOPS, name), "needs_dynamics", False)
+    return plugins.make(plugins.VELOCITY_LOOPS, name, gains, effort_limit, control_period,
+                        **({"dynamics": dynamics} if needs else {}))
 
 
 def held_reference_sample(reference: Reference, t_rel: float,

@@ -169,7 +169,8 @@ class ManeuverSupervisor:
         settling → normal    |H − H^r| < SETTLED_POSITION, amplitude < SETTLED_AMPLITUDE
                              for SETTLE_TIME
         settling → damping   the amplitude grows back past RELAPSE_AMPLITUDE
-        any      → aborted   emergency stop, or the drive faulted (its brakes hold the arm)
+        any      → aborted   emergency stop, the drive faulted (its brakes hold the arm),
+                             or the pendulum law failed (`law_fault`, latched by the node)
         start    → aborted   on the first instant, a swing beyond START_AMPLITUDE
     In "aborted" the arm is sent to rest, in "damping" the swing is damped, in "settling"
     and "normal" the §5.2 law runs (on the hanging rest reference after an abort).
@@ -186,7 +187,7 @@ class ManeuverSupervisor:
 
     def step(self, *, t: float, emergency_stop: bool, angle_error: float, amplitude: float,
              position_error: float, s_speed: float, upright: bool = False,
-             input_lost: str = "", drive_fault: bool = False) -> bool:
+             input_lost: str = "", drive_fault: bool = False, law_fault: str = "") -> bool:
         """Advance on the measurement of one control instant at time `t` (s); True if
         the mode changed.
 
@@ -196,12 +197,14 @@ class ManeuverSupervisor:
         why the measurements were interrupted before this one ("" if they were not): the
         joint controller stopped the arm meanwhile, so a manoeuvre cannot be resumed, and
         a pendulum swinging through its reference for an instant must not be taken for
-        one still balanced.
+        one still balanced. `law_fault` says why the law failed ("" if it did not): it
+        is not run again, so the manoeuvre stays aborted, the arm at rest.
         """
         before = self.mode
-        if emergency_stop or drive_fault:
+        if emergency_stop or drive_fault or law_fault:
             if self.mode != ABORTED:
-                self.reason = "emergency stop" if emergency_stop else "drive fault"
+                self.reason = ("emergency stop" if emergency_stop else
+                               "drive fault" if drive_fault else law_fault)
             self.mode = ABORTED
         elif not self.started and amplitude > START_AMPLITUDE:
             self.mode = ABORTED

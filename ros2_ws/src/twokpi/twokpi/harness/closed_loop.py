@@ -39,7 +39,7 @@ def run_maneuver(reference: Reference, *, model: RobotModel | None = None,
                  t_after: float = 1.0, tau=PAPER_TAU, derivator_tau: float = 0.004,
                  control_period: float = 0.012, physics_dt: float = 0.001,
                  loop_tau: float = 0.066, command_latency: float = 0.0,
-                 velocity_loop: str = "robust") -> ManeuverLog:
+                 velocity_loop: str = "robust", pendulum_law: str = "paper") -> ManeuverLog:
     """Rest for t_before, the manoeuvre, rest for t_after; one log row per control instant.
 
     The arm starts with S displaced by `initial_arm_offset` (m) from the reference's
@@ -53,9 +53,10 @@ def run_maneuver(reference: Reference, *, model: RobotModel | None = None,
     from its measurement instant to its application, as the sensor-to-torque latency
     of the real graph does; 0 applies it at once (the lockstep graph). extra["torque"]
     is the command in force at each control instant, extra["torque_command"] the one
-    computed there. `velocity_loop` names the joint velocity loop
-    (core.joint_control.VELOCITY_LOOPS; "robust" like the graph's YAML, "paper" for the
-    paper's proportional loop).
+    computed there. `velocity_loop` names the joint velocity loop ("robust" like the
+    graph's YAML, "paper" for the paper's proportional loop) and `pendulum_law` the
+    pendulum law (the nodes' `velocity_loop` and `law`: an entry point of
+    core.plugins.VELOCITY_LOOPS / PENDULUM_LAWS or module:Class, docs/extending.md).
     """
     model = model or load_robot_model()
     n_act = len(model.actuated_names)
@@ -70,7 +71,7 @@ def run_maneuver(reference: Reference, *, model: RobotModel | None = None,
                           **(plant_kwargs or {}))
     derivator = Derivator(model.encoder_resolution, tau=derivator_tau,
                           clock=model.transition_clock)
-    loop = PendulumLoop(model, tau, model.measurement_period)
+    loop = PendulumLoop(model, tau, model.measurement_period, law=pendulum_law)
     n_meas = int(round(model.measurement_period / physics_dt))
     n_ctrl = int(round(control_period / model.measurement_period))
     n_total = int(np.ceil((t_before + reference.duration + t_after) / model.measurement_period))

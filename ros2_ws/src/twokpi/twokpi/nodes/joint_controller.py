@@ -35,6 +35,12 @@ The plan's reference torques come from /reference; a manoeuvre the pendulum
 controller aborted (latched /pendulum_controller/mode) is abandoned here too, and while
 it recovers (aborted, damping) the velocity loop runs as the paper's, state reset, as
 during a stop: the fault behaviour is the same whichever `velocity_loop` runs.
+
+The velocity loop is a plug-in (core/plugins.py, docs/extending.md): a name that is
+not one is a one-line error at start-up; a loop that raises or returns torques that are
+not finite is treated as a bad input: the arm is stopped, with the loop named on
+/diagnostics and in the log (core/control_instants.ControlInstants.law_failed), and it
+is not run again. Stopping and recovering always run the paper's loop.
 """
 
 from __future__ import annotations
@@ -50,8 +56,14 @@ from twokpi_interfaces.msg import EncoderState, ReferenceTrajectory
 
 from twokpi.core.control_instants import WARN as CORE_WARN
 from twokpi.core.control_instants import Answer, ControlInstants
-from twokpi.core.joint_control import held_reference_sample, make_velocity_loop, velocity_gains
+from twokpi.core.joint_control import (
+    JointVelocityController,
+    held_reference_sample,
+    make_velocity_loop,
+    velocity_gains,
+)
 from twokpi.core.model import load_robot_model
+from twokpi.core.plugins import LawError, run_law
 from twokpi.core.reference_track import ReferenceTrack
 from twokpi.core.safety import ABORTED, DAMPING, CountFallback, SafeStop, held_arm_torque
 from twokpi.nodes.convert import NS, seconds_to_ns, stamp_to_ns
@@ -59,7 +71,7 @@ from twokpi.nodes.health import ERROR, OK, WARN, Health
 from twokpi.nodes.param_schema import JOINT_CONTROLLER
 from twokpi.nodes.params import check_multiple, declare
 from twokpi.nodes.qos import CHAIN_INPUT, EVENTS, LATCHED, STREAM
-from twokpi.nodes.runner import parse_node_args, spin_node
+from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
 from twokpi.nodes.streams import RawInput, encoder_arrays, encoder_wire, joint_arrays, joint_wire
 from twokpi.nodes.validation import (
     InputGuard,
@@ -88,10 +100,14 @@ class JointControllerNode(Node):
         self.n_arm = len(self.actuated)
         gains = velocity_gains(nominal_inertia_diagonal(self.model)[: self.n_arm], loop_tau)
         self.dynamics = nominal_dynamics(self.model)
-        # velocity_loop is one of VELOCITY_LOOPS (its declared choices).
-        self.law = make_velocity_loop(velocity_loop, gains,
-                                      self.model.effort_limit[: self.n_arm], period,
-                                      self.dynamics)
+        limits = self.model.effort_limit[: self.n_arm]
+        try:
+            self.law = make_velocity_loop(velocity_loop, gains, limits, period, self.dynamics)
+        except LawError as err:
+            raise ConfigError(f"parameter 'velocity_loop' of node '{self.get_name()}': "
+                              f"{err}") from None
+        self.law_name = velocity_loop
+        self.safe_loop = JointVelocityController(gains, limits, period)  # stops, recoveries
         self.recovering = False  # the pendulum controller's mode is aborted or damping
         self.track = ReferenceTrack(self.model, dynamics=self.dynamics)
         stop = SafeStop(deceleration, self.model.position_lower[: self.n_arm],
@@ -242,7 +258,15 @@ class JointControllerNode(Node):
     def _command(self, a: Answer) -> None:
         """Publish the torques of one answered instant."""
         n = self.n_arm
-        motion = None  # the plan's sample of this period, when following it
+        if a.stop is None:
+            ref, t_rel = self.track.reference_at(a.stamp_ns)
+            motion = held_reference_sample(ref, t_rel, self.control_ns / NS)
+            if not self.recovering:
+                tau, why = run_law(lambda: self.law.torque(a.qd[:n], a.qd_set, motion.effort,
+                                                           (a.q, a.qd), motion))
+                if why:  # a bad input of a kind: stop the arm, name the loop
+                    a = self.instants.law_failed(a, f"velocity loop {self.law_name!r} {why}")
+                    self.get_logger().error(a.stop[1])
         if a.stop is not None:
             level, self.stop_reason = a.stop
             effort_ref = held_arm_torque(self.dynamics.mass_matrix(a.q),
@@ -250,14 +274,13 @@ class JointControllerNode(Node):
             self.health.set(WARN if level == CORE_WARN else ERROR, self.stop_reason)
         else:
             self.stop_reason = ""
-            ref, t_rel = self.track.reference_at(a.stamp_ns)
-            motion = held_reference_sample(ref, t_rel, self.control_ns / NS)
             effort_ref = motion.effort
             self.health.set(OK, "following the velocity set-points")
-        if motion is None or self.recovering:
-            self.law.reset()  # stopping or recovering: the paper's loop, from a clean state
-            motion = None
-        tau = self.law.torque(a.qd[:n], a.qd_set, effort_ref, (a.q, a.qd), motion)
+        if a.stop is not None or self.recovering:
+            # The paper's loop; the chosen one is reset, to follow again from a clean state.
+            if not self.instants.law_fault:
+                self.law.reset()
+            tau = self.safe_loop.torque(a.qd[:n], a.qd_set, effort_ref)
         self.commands += 1
         self.pub.publish(self.out.write(a.stamp_ns, effort=tau))
 

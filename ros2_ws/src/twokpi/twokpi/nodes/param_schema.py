@@ -19,8 +19,6 @@ from dataclasses import dataclass
 
 from rclpy.parameter import Parameter
 
-from twokpi.core.joint_control import VELOCITY_LOOPS
-
 DOUBLE = Parameter.Type.DOUBLE
 INTEGER = Parameter.Type.INTEGER
 BOOL = Parameter.Type.BOOL
@@ -84,6 +82,8 @@ DERIVATOR = (
 
 PENDULUM_CONTROLLER = (
     SHARED["control_period"],
+    Spec("law", STRING, "pendulum law (§5.2's place): an entry point of "
+         "twokpi.pendulum_laws (paper, a user's) or module:Class (docs/extending.md)"),
     *(Spec(f"tau{i}", DOUBLE, f"time constant |sigma{i}|/g of the pendulum loop (s)",
            (1e-3, 10.0)) for i in (1, 2, 3)),
     Spec("stale_after", DOUBLE, "sim time without /joint_states before the input is "
@@ -99,8 +99,9 @@ JOINT_CONTROLLER = (
     SHARED["control_period"],
     Spec("loop_time_constant", DOUBLE, "time constant of the high-gain joint velocity loop "
          "(s)", (1e-3, 10.0)),
-    Spec("velocity_loop", STRING, "joint velocity loop, by name (core/joint_control.py)",
-         choices=tuple(VELOCITY_LOOPS)),
+    Spec("velocity_loop", STRING, "joint velocity loop: an entry point of "
+         "twokpi.velocity_loops (paper, robust, a user's) or module:Class "
+         "(docs/extending.md)"),
     Spec("stale_after", DOUBLE, "sim time without a set-point or joint state before the "
          "arm is stopped (s)", (1e-3, 10.0)),
     Spec("answer_timeout", DOUBLE, "lockstep: wall time before a control instant is "

@@ -23,6 +23,10 @@ Faults (core/safety.ManeuverSupervisor, judged on measurement stamps):
   died and came back) abort the manoeuvre too (the joint controller stopped the arm
   meanwhile) and restart ξ, ζ; while none come, the mode is "stale_input"
   (diagnostics WARN: the joint controller, which stops the arm, reports the fault).
+- the pendulum law (parameter `law`, a plug-in: core/plugins.py, docs/extending.md)
+  raising or returning a set-point that is not finite is a bad input of a kind: the
+  manoeuvre is aborted and the arm brought to rest, the law named on /diagnostics and
+  in the log; it is not run again (latched, as a drive fault is).
 The mode is published when it changes on /pendulum_controller/mode (std_msgs/String,
 latched): the planner refuses plans while the pendulum recovers and knows it hangs
 after an abort; the joint controller drops the aborted plan's reference torques.
@@ -45,6 +49,7 @@ from twokpi.core.high_level_loop import PendulumLoop
 from twokpi.core.kinematics import jacobian_s
 from twokpi.core.model import load_robot_model
 from twokpi.core.pendulum_control import UP, PendulumDiagnostics
+from twokpi.core.plugins import LawError, run_law
 from twokpi.core.reference_track import ReferenceTrack
 from twokpi.core.safety import ABORTED, DAMPING, SETTLING, STALE_INPUT, ManeuverSupervisor
 from twokpi.nodes.convert import NS, ns_to_stamp, seconds_to_ns
@@ -52,7 +57,7 @@ from twokpi.nodes.health import ERROR, OK, WARN, Health
 from twokpi.nodes.param_schema import PENDULUM_CONTROLLER
 from twokpi.nodes.params import check_multiple, declare
 from twokpi.nodes.qos import CHAIN_INPUT, EVENTS, LATCHED, STREAM
-from twokpi.nodes.runner import parse_node_args, spin_node
+from twokpi.nodes.runner import ConfigError, parse_node_args, spin_node
 from twokpi.nodes.streams import RawInput, joint_arrays, joint_wire
 from twokpi.nodes.validation import InputGuard, check_joint_state, check_reference
 
@@ -78,8 +83,13 @@ class PendulumControllerNode(Node):
                        self.model.measurement_period)
         self.control_ns = seconds_to_ns(period)
         self.stale_ns = seconds_to_ns(stale)
-        self.loop = PendulumLoop(self.model, tau=tau,
-                                 measurement_period=self.model.measurement_period)
+        try:
+            self.loop = PendulumLoop(self.model, tau=tau, law=p["law"],
+                                     measurement_period=self.model.measurement_period)
+        except LawError as err:
+            raise ConfigError(f"parameter 'law' of node '{self.get_name()}': {err}") from None
+        self.law_name = p["law"]
+        self.law_fault = ""  # why the law failed, if it did (it is not run again)
         self.damper = SwingDamper(self.model.l_h, self.model.g)
         self.track = ReferenceTrack(self.model)
         self.rest = self.track.rest.sample(0.0)
@@ -147,7 +157,7 @@ class PendulumControllerNode(Node):
         diag = None
         if self.supervisor.following:
             ref, t_rel = self.track.at(stamp_ns)
-            v_set, diag = self.loop.update(q, qd, ref)
+            v_set, diag = self._law(q, qd, ref)
         if stamp_ns % self.control_ns:
             return
         h, v_h, s = (diag.h, diag.v_h, diag.s) if diag else self.loop.measure(q, qd)
@@ -158,7 +168,8 @@ class PendulumControllerNode(Node):
             upright=diag is not None and diag.mode == "idle_up",
             amplitude=self.damper.amplitude(h, v_h, s, v_s),
             position_error=float(np.linalg.norm(h - self.rest.h)),
-            s_speed=float(np.linalg.norm(v_s)), input_lost=self.input_lost)
+            s_speed=float(np.linalg.norm(v_s)), input_lost=self.input_lost,
+            law_fault=self.law_fault)
         self.input_lost = ""
         mode = self.supervisor.mode
         if changed and mode == ABORTED:
@@ -168,7 +179,7 @@ class PendulumControllerNode(Node):
         if self.supervisor.following:
             if diag is None:  # into settling: the first step of a fresh dynamic feedback
                 ref, t_rel = self.track.at(stamp_ns)
-                v_set, diag = self.loop.update(q, qd, ref)
+                v_set, diag = self._law(q, qd, ref)
         else:
             ref, t_rel = self.rest, 0.0
             v_set = (np.zeros(3) if mode == ABORTED
@@ -182,6 +193,16 @@ class PendulumControllerNode(Node):
         self.pub_setpoint.publish(self.out_setpoint.write(stamp_ns, velocity=qd_set))
         if self.pub_state.get_subscription_count():  # tools only: not built for no one
             self.pub_state.publish(self._state_msg(stamp_ns, t_rel, ref, diag))
+
+    def _law(self, q, qd, ref):
+        """(V, diagnostics) of the law at this measurement; (None, None) once it failed."""
+        if not self.law_fault:
+            out, why = run_law(lambda: self.loop.update(q, qd, ref), output=lambda r: r[0])
+            if not why:
+                return out
+            self.law_fault = f"pendulum law {self.law_name!r} {why}"
+            self.get_logger().error(f"{self.law_fault}: manoeuvre aborted, arm stopped")
+        return None, None
 
     def _measured(self, mode: str, h, v_h, s, v_set) -> PendulumDiagnostics:
         """What the controller sees while it does not run the §5.2 law (hanging rest)."""

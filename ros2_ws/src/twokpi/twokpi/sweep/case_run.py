@@ -63,6 +63,7 @@ def run_case(params: dict, reference: Reference) -> dict:
             command_latency=params["latency_ms"] / 1e3, t_after=params["t_after"],
             tau=(params["sigma1"], params["sigma2"], params["sigma3"]),
             loop_tau=params["loop_tau"], velocity_loop=params["velocity_loop"],
+            pendulum_law=params["pendulum_law"],
             plant_kwargs={"mass_scale": params.get("mass_links", params["mass"]),
                           "inertia_scale": params.get("inertia_links", params["inertia"]),
                           "joint_friction": params["friction"],

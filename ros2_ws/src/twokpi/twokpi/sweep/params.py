@@ -3,17 +3,18 @@
 A case is a complete dict {name: value} over this table (plus, for the Monte-Carlo,
 the per-link factors `mass_links` and `inertia_links`), so that a stored result says
 exactly what was run. The plant parameters are errors of the simulated robot against
-the controllers' nominal model; the controller parameters are the paper's σ_i
-(pendulum loop, §5.2 and §6.1), the joint velocity loop's time constant and its kind.
+the controllers' nominal model; the controller parameters are the laws (by the names
+the nodes take, core/plugins.py: a user's too), the paper's σ_i (pendulum loop, §5.2
+and §6.1) and the joint velocity loop's time constant.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
-from twokpi.core.joint_control import LOOP_TAU, VELOCITY_LOOPS
+from twokpi.core import plugins
+from twokpi.core.joint_control import LOOP_TAU
 from twokpi.core.pendulum_control import PAPER_TAU
 
 
@@ -29,14 +30,15 @@ class Parameter:
     help: str
     minimum: float | None = None  # inclusive
     positive: bool = False  # strictly above 0
-    choices: Callable[[], list[str]] | None = None  # read when checked, never frozen
+    law: str | None = None  # a law's name: its plug-in group (core/plugins.py)
 
     def parse(self, text: str):
         """The value of `text` for this parameter, checked (ParameterError if bad)."""
-        if self.choices is not None:
-            if text not in self.choices():
-                raise ParameterError(f"{self.name}={text}: choose one of "
-                                     f"{', '.join(self.choices())}")
+        if self.law is not None:
+            try:  # loaded here, so that a bad name stops the sweep before it starts
+                plugins.load(self.law, text)
+            except plugins.LawError as err:
+                raise ParameterError(f"{self.name}={text}: {err}") from None
             return text
         try:
             value = self.kind(text)
@@ -67,6 +69,8 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in (
               minimum=0.0),
     Parameter("tilt_azimuth", float, 0.0,
               "direction of that tilt, rad from +x (the swing plane) towards +y"),
+    Parameter("pendulum_law", str, "paper", "the pendulum law, by name (the pendulum "
+              "controller's law)", law=plugins.PENDULUM_LAWS),
     Parameter("sigma1", float, PAPER_TAU[0], "σ1 of the pendulum loop (paper §6.1), s",
               positive=True),
     Parameter("sigma2", float, PAPER_TAU[1], "σ2 of the pendulum loop (paper §6.1), s",
@@ -75,8 +79,8 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in (
               positive=True),
     Parameter("loop_tau", float, LOOP_TAU,
               "time constant of the joint velocity loop (paper §6.1), s", positive=True),
-    Parameter("velocity_loop", str, "paper", "the joint velocity loop, by name",
-              choices=lambda: sorted(VELOCITY_LOOPS)),
+    Parameter("velocity_loop", str, "paper", "the joint velocity loop, by name (the joint "
+              "controller's velocity_loop)", law=plugins.VELOCITY_LOOPS),
     Parameter("hold", float, 3.0, "time held upright in up_hold_down (paper: 3 s), s",
               positive=True),
     Parameter("t_after", float, 1.0, "rest after the manoeuvre before the end, s",
