@@ -48,8 +48,8 @@ def inprocess_rate(maneuver: str, hold_time: float, settle: float) -> dict:
 
     benchlib.ros_environment()
     import rclpy
+    from twokpi.nodes.inprocess import build_graph
     from twokpi.nodes.swing_client import SwingClient
-    from twokpi_bringup.inprocess import build_graph
 
     context = rclpy.context.Context()
     rclpy.init(context=context)

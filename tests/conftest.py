@@ -1,7 +1,9 @@
-"""Test-wide set-up: DDS on loopback, a ROS domain of this run's own, rclpy fixtures.
+"""Test-wide set-up: DDS on loopback, a ROS domain of this run's own.
 
 The environment is fixed here, at import, before any test module imports rclpy, and
-child processes started by tests inherit it.
+child processes started by tests inherit it. The rclpy fixtures (ros_context,
+executor) and the graph's (twokpi_graph, swing) are twokpi's pytest plugin's
+(twokpi/testing.py), the same a user's tests get.
 """
 
 from __future__ import annotations
@@ -21,7 +23,6 @@ from twokpi.rosdomain import claim_domain  # noqa: E402
 _DOMAIN_LOCK = claim_domain("twokpi test run")
 
 import pytest  # noqa: E402
-from rosfixtures import executor, ros_context  # noqa: E402,F401
 
 
 def pytest_report_header(config):

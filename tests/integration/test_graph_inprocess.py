@@ -1,37 +1,19 @@
-"""The whole graph in one process, one executor, over real DDS: swing_up to upright."""
+"""The whole graph in one process, one executor, over real DDS: swing_up to upright,
+through twokpi's pytest plugin (twokpi/testing.py), as a user's test would."""
 
 from __future__ import annotations
 
-import time
-
 import pytest
-from twokpi.nodes.swing_client import SwingClient
-from twokpi_bringup.inprocess import build_graph
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-def test_swing_up_in_one_process_reaches_and_holds_upright(ros_context):
-    graph = build_graph(ros_context)
-    client = SwingClient(context=ros_context, settle_time=1.5)
-    graph.executor.add_node(client)
-    try:
-        spin = graph.executor.spin_once
-        deadline = time.monotonic() + 300.0
-        while not client.client.service_is_ready():
-            spin(timeout_sec=0.1)
-        assert client.wait_listening(spin, 60.0)
-        client.request("swing_up", start_delay=0.3)
-        while not client.done and time.monotonic() < deadline:
-            spin(timeout_sec=0.1)
-        out = client.summary()
-        sim = graph.nodes["sim"]
-        assert sim.lockstep_timeouts == 0
-        assert sim.guard.rejected_total == 0
-    finally:
-        graph.executor.remove_node(client)
-        client.destroy_node()
-        graph.close()
+def test_swing_up_in_one_process_reaches_and_holds_upright(twokpi_graph):
+    graph = twokpi_graph()
+    out = graph.swing("swing_up", settle_time=1.5, start_delay=0.3)
+    sim = graph.nodes["sim"]
+    assert sim.lockstep_timeouts == 0
+    assert sim.guard.rejected_total == 0
     print(out)
     assert out["success"], out
     assert out["max_angle_from_up_in_hold_deg"] < 2.0

@@ -8,6 +8,7 @@ from faultprobe import FaultProbe
 from std_srvs.srv import Trigger
 from twokpi.nodes.runner import make_executor
 from twokpi.nodes.swing_client import SwingClient
+from twokpi.testing import request_swing
 
 
 class Run:
@@ -28,13 +29,7 @@ class Run:
             self.executor.spin_once(timeout_sec=0.05)
 
     def swing(self, maneuver, **kw) -> SwingClient:
-        client = SwingClient(context=self.context, settle_time=1.0)
-        self.executor.add_node(client)
-        self.spin_until(client.client.service_is_ready, what="/plan")
-        assert client.wait_listening(self.executor.spin_once, 60.0), "no controller streams"
-        client.request(maneuver, **kw)
-        self.spin_until(lambda: client.response is not None, what=f"an answer to {maneuver}")
-        return client
+        return request_swing(self.executor, self.context, maneuver, **kw)
 
     def call(self, service: str) -> Trigger.Response:
         client = self.probe.triggers[service]

@@ -29,7 +29,7 @@ ROSDEP = {
     "mcap": "python3-mcap-pip", "mcap_ros2": "python3-mcap-ros2-support-pip",
     "pybullet": "python3-pybullet-pip", "foxglove": "python3-foxglove-sdk-pip",
     "dask": "python3-dask-pip", "distributed": "python3-distributed-pip",
-    "websockets": "python3-websockets",
+    "websockets": "python3-websockets", "pytest": "python3-pytest",
 }
 def imported_modules(package: str) -> dict[str, str]:
     """Top-level module -> a file importing it, over the package's code (not setup.py)."""

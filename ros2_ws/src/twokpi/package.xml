@@ -32,7 +32,8 @@
   <exec_depend>python3-websockets</exec_depend>
   <exec_depend>python3-dask-pip</exec_depend>
   <exec_depend>python3-distributed-pip</exec_depend>
-  <test_depend>python3-pytest</test_depend>
+  <!-- twokpi.testing, the pytest plugin the users' tests get (docs/extending.md) -->
+  <exec_depend>python3-pytest</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

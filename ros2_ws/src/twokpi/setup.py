@@ -21,11 +21,12 @@ console_scripts = {
 }
 
 # The control laws, found by name the same way as a user's (core/plugins.py,
-# docs/extending.md).
+# docs/extending.md), and the pytest plugin of the users' tests (twokpi/testing.py).
 plugin_entry_points = {
     "twokpi.pendulum_laws": ["paper = twokpi.core.pendulum_control:PendulumController"],
     "twokpi.velocity_loops": ["paper = twokpi.core.joint_control:JointVelocityController",
                               "robust = twokpi.core.joint_control:RobustVelocityController"],
+    "pytest11": ["twokpi = twokpi.testing"],
 }
 
 setup(

@@ -21,7 +21,7 @@ from twokpi.rosenv import apply_ros_defaults
 
 
 def node_classes() -> dict:
-    from twokpi_bringup.inprocess import NODE_CLASSES
+    from twokpi.nodes.inprocess import NODE_CLASSES
 
     return NODE_CLASSES
 

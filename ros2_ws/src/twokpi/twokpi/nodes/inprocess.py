@@ -1,7 +1,8 @@
 """The whole node graph in one process, on one executor (tests, benchmarks, tuning).
 
 Same nodes, same parameters file and same topics as the multi-process graph; only the
-transport is intra-process DDS.
+transport is intra-process DDS. Here, under twokpi, so that twokpi's pytest plugin
+(twokpi/testing.py) can start it without twokpi_bringup.
 """
 
 from __future__ import annotations
@@ -10,14 +11,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rclpy.executors import SingleThreadedExecutor
+
 from twokpi.nodes.derivator import DerivatorNode
 from twokpi.nodes.joint_controller import JointControllerNode
 from twokpi.nodes.params import overrides_from_yaml
 from twokpi.nodes.pendulum_controller import PendulumControllerNode
 from twokpi.nodes.planner import PlannerNode
+from twokpi.nodes.runner import default_params_file
 from twokpi.nodes.sim import SimNode
-
-from twokpi_bringup import params_file
 
 NODE_CLASSES = {
     "sim": SimNode,
@@ -48,7 +49,7 @@ def build_graph(context, params: Path | None = None, overrides: dict | None = No
     """Create every node in `context`; `overrides` maps node name → {param: value}."""
     from rclpy.parameter import Parameter
 
-    params = params or params_file()
+    params = params or Path(default_params_file())
     executor = executor or SingleThreadedExecutor(context=context)
     nodes = {}
     for name, cls in NODE_CLASSES.items():
