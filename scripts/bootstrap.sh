@@ -3,7 +3,9 @@
 #   1. .venv with python3 (3.11: pybullet has binary wheels for it),
 #   2. every Python dependency from requirements/requirements.lock (pinned, hash-checked),
 #   3. the interface packages (tf2_msgs, twokpi_interfaces) built with CMake into .venv,
-#   4. the workspace's ament_python packages installed editable into .venv.
+#   4. the workspace's ament_python packages installed editable into .venv,
+#   5. examples/my_controller (a user's law of their own, docs/extending.md) likewise, so
+#      that `make test` runs its tests and the path it shows stays working.
 # Each step records a stamp of its inputs and is skipped when they have not changed, so a
 # second run with nothing changed takes about a second.
 set -euo pipefail
@@ -73,5 +75,15 @@ if ! fresh python-packages "$s"; then
   quiet_pip install --quiet --no-deps --no-build-isolation \
     --config-settings editable_mode=compat "${args[@]}"
   mark python-packages "$s"
+fi
+# Not in the Docker image's build (it copies ros2_ws only: the graph, not its tests).
+example=examples/my_controller
+if [ -f "$example/pyproject.toml" ]; then
+  s=$(stamp_of "$example/pyproject.toml" <(echo "$venv"))
+  if ! fresh example "$s"; then
+    say "installing $example (editable): a law of its own, as a user's package"
+    quiet_pip install --quiet --no-deps --no-build-isolation -e "$example"
+    mark example "$s"
+  fi
 fi
 say "ready: $venv"

@@ -1,0 +1,1 @@
+"""An example control law for twokpi, registered as the pendulum law "quick"."""
