@@ -42,7 +42,7 @@ def harness_rate(maneuver: str, hold_time: float) -> dict:
 
 
 def inprocess_rate(maneuver: str, hold_time: float, settle: float) -> dict:
-    """The same nodes in one process on one executor (twokpi_bringup.inprocess): DDS
+    """The same nodes in one process on one executor (twokpi.nodes.inprocess): DDS
     between the nodes still, but no process boundary and a single thread."""
     from twokpi.nodes.runner import make_executor
 
