@@ -9,15 +9,11 @@ from __future__ import annotations
 
 import json
 import os
-import queue
-import re
-import signal
 import subprocess
 import sys
-import threading
-import time
 from pathlib import Path
 
+from twokpi.testing import GraphScript
 from twokpi_bringup import hosts as netns
 
 BIN = Path(sys.executable).parent
@@ -36,41 +32,13 @@ def root_routes() -> list[str]:
     return sorted(json.dumps(r, sort_keys=True) for r in json.loads(out))
 
 
-class SplitGraph:
-    """The graph process; its output lines, also kept in `log`."""
+class SplitGraph(GraphScript):
+    """The graph process (twokpi.testing.GraphScript: its output lines, also in `log`)."""
 
     def __init__(self, log: Path, *args: str):
-        self.log = log
-        self.lines: queue.Queue[str] = queue.Queue()
-        self.output: list[str] = []
-        self.proc = subprocess.Popen([str(BIN / "twokpi-graph"), "--hosts", *args],
-                                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                     text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
+        super().__init__(log, "--hosts", *args)
         self.run_id = self.wait_for(r"run id (\S+)", 60.0).group(1)
         self.hosts = netns.Hosts(self.run_id)
-
-    def _read(self) -> None:
-        with open(self.log, "w") as log:
-            for line in self.proc.stdout:
-                log.write(line)
-                log.flush()
-                self.output.append(line)
-                self.lines.put(line)
-
-    def wait_for(self, pattern: str, timeout: float) -> re.Match:
-        """The first line from now on that matches `pattern`; AssertionError naming the
-        log if none comes within `timeout` wall seconds or the graph exits."""
-        deadline = time.monotonic() + timeout
-        while True:
-            try:
-                line = self.lines.get(timeout=max(0.0, deadline - time.monotonic()))
-            except queue.Empty:
-                raise AssertionError(f"no line matching {pattern!r} within {timeout:g} s "
-                                     f"(graph log: {self.log})") from None
-            if m := re.search(pattern, line):
-                return m
 
     def exec(self, host: str, *cmd: str, **kw) -> subprocess.Popen:
         """Start `cmd` on `host` through `twokpi-hosts exec`."""
@@ -85,8 +53,5 @@ class SplitGraph:
         return json.loads(out)
 
     def stop(self, timeout: float = 120.0) -> tuple[int, str]:
-        """Ctrl-C: the exit code and the whole output."""
-        self.proc.send_signal(signal.SIGINT)
-        code = self.proc.wait(timeout=timeout)
-        self._reader.join(timeout=10.0)  # it ends with the pipe
-        return code, "".join(self.output)
+        """GraphScript.stop, with longer to stop: the hosts are taken down too."""
+        return super().stop(timeout)

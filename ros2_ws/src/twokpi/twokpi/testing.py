@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import queue
+import re
 import shutil
 import signal
 import subprocess
@@ -42,8 +43,8 @@ ANSWER_TIMEOUT = 60.0
 SWING_TIMEOUT = 300.0
 #: Wall seconds a process graph has to stop after its SIGINT before it is killed.
 STOP_TIMEOUT = 30.0
-#: The line `twokpi-graph` prints once every node and link is up.
-READY_LINE = "twokpi-graph: ready"
+#: What `twokpi-graph` prints once every node and link is up.
+READY_LINE = r"^twokpi-graph: ready"
 
 
 def pytest_configure(config) -> None:
@@ -175,6 +176,60 @@ class InProcessGraph:
         self.domain.handle.close()
 
 
+class GraphScript:
+    """A `twokpi-graph` process (the user's command) and its output lines, its nodes'
+    too, also written to `log` as they come."""
+
+    def __init__(self, log: Path, *args: str, env: dict | None = None):
+        self.log = log
+        self.lines: queue.Queue = queue.Queue()
+        self.output: list[str] = []
+        self.proc = subprocess.Popen([_script("twokpi-graph"), *args], stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True,
+                                     env=dict(env or os.environ, PYTHONUNBUFFERED="1"))
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        with open(self.log, "w") as out:
+            for line in self.proc.stdout:
+                out.write(line)
+                out.flush()
+                self.output.append(line)
+                self.lines.put(line)
+        self.lines.put(None)  # the graph exited
+
+    def wait_for(self, pattern: str, timeout: float) -> re.Match:
+        """The first line from now on that matches `pattern`; TimeoutError naming the
+        log if none comes within `timeout` wall seconds, RuntimeError if the graph exits."""
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                line = self.lines.get(timeout=max(0.0, deadline - time.monotonic()))
+            except queue.Empty:
+                raise TimeoutError(f"no line matching {pattern!r} within {timeout:g} s "
+                                   f"(graph log: {self.log})") from None
+            if line is None:
+                raise RuntimeError(f"twokpi-graph exited with {self.proc.wait()} before a "
+                                   f"line matching {pattern!r}: "
+                                   f"{''.join(self.output).strip()[-2000:]}")
+            if m := re.search(pattern, line):
+                return m
+
+    def stop(self, timeout: float = STOP_TIMEOUT) -> tuple[int, str]:
+        """Ctrl-C (it stops its nodes in order), killed after `timeout` wall seconds:
+        the exit code and the whole output."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        try:
+            code = self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()  # its nodes get SIGTERM when it dies (PR_SET_PDEATHSIG)
+            code = self.proc.wait()
+        self._reader.join(timeout=10.0)  # it ends with the pipe
+        return code, "".join(self.output)
+
+
 class ProcessGraph:
     """The graph as `twokpi-graph --mode lockstep` starts it: a process per node."""
 
@@ -186,46 +241,18 @@ class ProcessGraph:
         # CLAIMED_ENV: the graph knows its domain was claimed free, and held for it.
         env = {**os.environ, "ROS_DOMAIN_ID": domain, CLAIMED_ENV: domain}
         env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        cmd = [_script("twokpi-graph"), "--mode", "lockstep"]
+        args = ["--mode", "lockstep"]
         for item in set_items(overrides):
-            cmd += ["--set", item]
-        self.log = log
-        self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE,
-                                     stderr=subprocess.STDOUT, text=True,
-                                     start_new_session=True)
-        self.lines: queue.Queue = queue.Queue()
-        threading.Thread(target=self._read, daemon=True).start()
+            args += ["--set", item]
+        self.script = GraphScript(log, *args, env=env)
         self.context = None
         try:
-            self._wait_ready()
+            self.script.wait_for(READY_LINE, READY_TIMEOUT)
             self.context = _context(self.domain.domain_id)
             self.executor = make_executor(self.context)
         except BaseException:
             self.close()
             raise
-
-    def _read(self) -> None:
-        """Every line of the graph (its nodes' too) into the log; each to `lines`."""
-        with open(self.log, "w") as out:
-            for line in self.proc.stdout:
-                out.write(line)
-                out.flush()
-                self.lines.put(line)
-        self.lines.put(None)  # the graph exited
-
-    def _wait_ready(self) -> None:
-        deadline = time.monotonic() + READY_TIMEOUT
-        while True:
-            try:
-                line = self.lines.get(timeout=max(0.0, deadline - time.monotonic()))
-            except queue.Empty:
-                raise TimeoutError(f"twokpi-graph not ready after {READY_TIMEOUT:g} s "
-                                   f"(its output: {self.log})") from None
-            if line is None:
-                raise RuntimeError(f"twokpi-graph exited with {self.proc.wait()} before it "
-                                   f"was ready: {self.log.read_text().strip()[-2000:]}")
-            if line.startswith(READY_LINE):
-                return
 
     def swing(self, maneuver: str, **kwargs) -> dict:
         return swing_on(self, maneuver, **kwargs)
@@ -234,13 +261,7 @@ class ProcessGraph:
         if self.context is not None:
             self.executor.shutdown()
             self.context.try_shutdown()
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)  # it stops its nodes in order
-            try:
-                self.proc.wait(timeout=STOP_TIMEOUT)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait()
+        self.script.stop()
         self.domain.handle.close()
 
 
