@@ -3,6 +3,8 @@ through twokpi's pytest plugin (twokpi/testing.py), as a user's test would."""
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -10,6 +12,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 def test_swing_up_in_one_process_reaches_and_holds_upright(twokpi_graph):
     graph = twokpi_graph()
+    # a domain of its own, not the test run's
+    assert graph.context.get_domain_id() != int(os.environ["ROS_DOMAIN_ID"])
     out = graph.swing("swing_up", settle_time=1.5, start_delay=0.3)
     sim = graph.nodes["sim"]
     assert sim.lockstep_timeouts == 0
