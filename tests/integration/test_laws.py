@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from twokpi.core.safety import ABORTED
 from twokpi.nodes.health import ERROR
+from twokpi.testing import spin_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -39,6 +40,44 @@ def test_a_pendulum_law_that_raises_aborts_the_swing_and_stops_the_arm(twokpi_gr
     assert pc.health.level == ERROR and why in pc.health.message
     assert _arm_speed(graph) < STOPPED
     assert graph.nodes["sim"].drive.fault == ""  # stopped by the controllers, not braked
+
+
+def test_a_pendulum_law_that_fails_as_it_takes_over_after_an_abort_stops_the_arm(
+        twokpi_graph):
+    """An emergency stop, then /reset: the pendulum controller settles the pendulum with
+    a fresh law, whose first step raises; it holds the damper's set-point for that
+    instant, then aborts for good."""
+    from rclpy.node import Node
+    from std_srvs.srv import Trigger
+
+    law = "badlaws:RaisesAfterReset"
+    graph = twokpi_graph({"pendulum_controller": {"law": law}})
+    pc = graph.nodes["pendulum_controller"]
+    caller = Node("law_test_caller", context=graph.context)
+    graph.executor.add_node(caller)
+
+    def call(service: str) -> None:
+        client = caller.create_client(Trigger, service)
+        spin_until(graph.executor, client.service_is_ready, 30.0, service)
+        answer = client.call_async(Trigger.Request())
+        spin_until(graph.executor, answer.done, 30.0, f"an answer from {service}")
+        assert answer.result().success, answer.result().message
+
+    try:
+        spin_until(graph.executor, lambda: pc.mode == "idle_down", 60.0, "idle_down")
+        call("/emergency_stop")
+        # judged at a control instant: not released before that
+        spin_until(graph.executor, lambda: pc.mode == ABORTED, 60.0, "the abort")
+        call("/reset")
+        spin_until(graph.executor, lambda: pc.law_fault, 120.0, "the law's failure")
+    finally:
+        graph.executor.remove_node(caller)
+        caller.destroy_node()
+    assert pc.law_fault == (f"pendulum law {law!r} raised RuntimeError: the user's law "
+                            "lost its state")
+    spin_until(graph.executor, lambda: pc.mode == ABORTED, 10.0, "the abort")
+    assert pc.supervisor.reason == pc.law_fault
+    assert pc.health.level == ERROR and law in pc.health.message
 
 
 def test_a_velocity_loop_that_returns_nan_stops_the_arm_named(twokpi_graph):

@@ -25,3 +25,16 @@ class NanWhenMoving(JointVelocityController):
         if motion is not None and np.any(motion.q_d1):
             return np.full_like(tau, np.nan)
         return tau
+
+
+class RaisesAfterReset(PendulumController):
+    """The paper's law until it is reset (settling after an abort): then it raises."""
+
+    def reset(self) -> None:
+        super().reset()
+        self.broken = True
+
+    def update(self, dt, h, v_h, s, ref):
+        if getattr(self, "broken", False):
+            raise RuntimeError("the user's law lost its state")
+        return super().update(dt, h, v_h, s, ref)

@@ -176,11 +176,11 @@ class PendulumControllerNode(Node):
             self.track.abandon()
         if changed and mode in (ABORTED, SETTLING):
             self.loop.controller.reset()
-        if self.supervisor.following:
-            if diag is None:  # into settling: the first step of a fresh dynamic feedback
-                ref, t_rel = self.track.at(stamp_ns)
-                v_set, diag = self._law(q, qd, ref)
-        else:
+        if self.supervisor.following and diag is None:
+            # into settling: the first step of a fresh dynamic feedback
+            ref, t_rel = self.track.at(stamp_ns)
+            v_set, diag = self._law(q, qd, ref)
+        if diag is None:  # no law at this instant (or it has just failed: aborted at the next)
             ref, t_rel = self.rest, 0.0
             v_set = (np.zeros(3) if mode == ABORTED
                      else self.damper.setpoint(h, s, self.rest.s))
