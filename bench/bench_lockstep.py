@@ -42,14 +42,14 @@ def harness_rate(maneuver: str, hold_time: float) -> dict:
 
 
 def inprocess_rate(maneuver: str, hold_time: float, settle: float) -> dict:
-    """The same nodes in one process on one executor (twokpi_bringup.inprocess): DDS
+    """The same nodes in one process on one executor (twokpi.nodes.inprocess): DDS
     between the nodes still, but no process boundary and a single thread."""
     from twokpi.nodes.runner import make_executor
 
     benchlib.ros_environment()
     import rclpy
+    from twokpi.nodes.inprocess import build_graph
     from twokpi.nodes.swing_client import SwingClient
-    from twokpi_bringup.inprocess import build_graph
 
     context = rclpy.context.Context()
     rclpy.init(context=context)
