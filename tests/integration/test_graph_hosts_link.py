@@ -77,10 +77,12 @@ def test_lockstep_the_simulator_waits_out_the_outage_and_the_hold_goes_on(lockst
     result, bag, code, log = lockstep
     assert "error" not in result, (result, log)
     assert result["outage_wall_s"] >= OUTAGE
-    # The commands could not cross: the lockstep simulator stood still (the probe, on
-    # the control host, heard at most what was already on its way).
+    # The commands could not cross: the lockstep simulator stood still. The probe, on
+    # the control host, heard no new instant in the outage's last linkfault.TAIL
+    # seconds (judging its hearing right at the link's fall measured its lag instead:
+    # 180 ms once, with one core busy).
     t0, t1 = result["outage_sim_ns"]
-    assert t1 - t0 <= NS // 10
+    assert t1 == t0
     assert result["hold"]["success"], result["hold"]
     stamps = sorted(stamp_to_ns(m.header.stamp) for m in _read(bag, "/encoders"))
     assert stamps == list(range(0, stamps[-1] + 1, 4_000_000))

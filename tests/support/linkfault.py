@@ -23,6 +23,10 @@ from twokpi.nodes.runner import make_executor
 from twokpi.nodes.swing_client import SwingClient
 from twokpi_bringup import hosts as netns
 
+#: Wall seconds at the end of the outage in which the probe must hear no new sim time
+#: (before them, what was already on its way when the link went down has arrived).
+TAIL = 0.2
+
 
 def main() -> int:
     run_id, hold, before, outage = sys.argv[1], *map(float, sys.argv[2:5])
@@ -77,8 +81,13 @@ def main() -> int:
         hosts.set_link(False)
         down = time.monotonic()
         # The outage itself: the link stays unplugged for this long, whatever happens.
+        # The probe's time once what was on its way has arrived (it trails the simulator
+        # by up to 0.2 s under load), and at the end: equal if nothing crossed meanwhile.
+        late = down + max(outage - TAIL, 0.0)
+        spin_until(lambda: time.monotonic() >= late, outage + 5.0, "the outage")
+        drained = probe.now_ns
         spin_until(lambda: time.monotonic() >= down + outage, outage + 5.0, "the outage")
-        out["outage_sim_ns"] = [out["link_down_sim_ns"], probe.now_ns]  # as the probe saw
+        out["outage_sim_ns"] = [drained, probe.now_ns]  # as the probe heard them
         hosts.set_link(True)
         out["outage_wall_s"] = time.monotonic() - down
         spin_until(lambda: holding.done, 120.0, "the end of the hold")
