@@ -318,19 +318,26 @@ class Graph:
             probe.destroy_node()
         raise RuntimeError(f"graph not ready after {timeout:g} s: missing {', '.join(missing)}")
 
-    def _stream_subscribers(self) -> list[tuple[str, int]]:
-        """(topic, subscriptions) of the periodic streams (validation.SENDERS)."""
-        from twokpi.nodes.validation import SENDERS
+    def _recorder_subscriptions(self, topic: str) -> int:
+        """The recorder's subscriptions of `topic`: one, or two of /clock (its node runs
+        on sim time), so that its TimeSource's alone does not count as recording."""
+        if not self.record:
+            return 0
+        return 2 if topic == "/clock" else 1
 
-        return [(topic, subs + (1 if self.record else 0)) for topic, _, subs in LINKS
-                if topic in SENDERS]
+    def _stream_subscribers(self) -> list[tuple[str, int]]:
+        """(topic, subscriptions) of the periodic outputs (health.PERIODIC_OUTPUTS)."""
+        from twokpi.nodes.health import PERIODIC_OUTPUTS
+
+        return [(topic, subs + self._recorder_subscriptions(topic)) for topic, _, subs in LINKS
+                if topic in PERIODIC_OUTPUTS]
 
     def _missing(self, probe, client, names: set[str]) -> list[str]:
         missing = [f"node {n}" for _, n in self.nodes() if n not in names]
         for topic, pubs, subs in LINKS:
             if probe.count_publishers(topic) < pubs:
                 missing.append(f"publisher of {topic}")
-            need = subs + (1 if self.record else 0)
+            need = subs + self._recorder_subscriptions(topic)
             if probe.count_subscribers(topic) < need:
                 missing.append(f"subscribers of {topic}")
         if not client.service_is_ready():

@@ -7,7 +7,7 @@ rqt_runtime_monitor, Foxglove or the graph script can follow it. `inputs_connect
 turns true once every input subscription is matched with a publisher and the ROS
 graph names each periodic input's publisher as its sender (nodes/senders.py): the graph
 script waits for that on every node before it starts the physics, and for the
-subscriptions each of its periodic outputs (validation.SENDERS) has matched on the
+subscriptions each of its periodic outputs (validation.SENDERS, and /clock) has matched on the
 publisher's side ("subscribers <topic>"): a message sent before that is lost, and a
 lockstep run that lost its first messages would not be deterministic. The check runs every
 CHECK_CONNECTING until then, every CHECK_CONNECTED afterwards (a wake-up fewer per 50 ms
@@ -34,6 +34,8 @@ from twokpi.nodes.senders import SenderCheck
 from twokpi.nodes.validation import SENDERS, InputGuard, rejection_counts
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+#: The outputs whose matched subscriptions a node reports ("subscribers <topic>").
+PERIODIC_OUTPUTS = (*SENDERS, "/clock")
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
 #: Wall seconds over which rejected input messages keep the node at WARN.
 REJECTION_WINDOW = 0.5
@@ -60,7 +62,7 @@ class Health:
         self._counted = 0
         self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", STREAM)
         self._connected = not self.inputs
-        self.outputs = [p for p in node.publishers if p.topic_name in SENDERS]
+        self.outputs = [p for p in node.publishers if p.topic_name in PERIODIC_OUTPUTS]
         self._matched = self._output_matches()
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._wall = wall
