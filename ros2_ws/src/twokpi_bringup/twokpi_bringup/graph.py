@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from twokpi.nodes.param_schema import SHARED
-from twokpi.nodes.qos import STREAM
+from twokpi.nodes.qos import DIAGNOSTICS, STREAM
 from twokpi.nodes.realtime import FIFO_ENV, check_fifo, fifo_priority
 from twokpi.nodes.runner import IN_GRAPH
 from twokpi.rosenv import apply_ros_defaults
@@ -273,7 +273,7 @@ class Graph:
                     if key.startswith("subscribers "):
                         matched[key.split(" ", 1)[1]] = int(value)
 
-        probe.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, STREAM)
+        probe.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, DIAGNOSTICS)
         client = probe.create_client(PlanManeuver, "/plan")
         start = probe.create_client(Trigger, "/sim/start")
         deadline = time.monotonic() + timeout

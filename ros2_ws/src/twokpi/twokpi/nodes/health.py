@@ -3,15 +3,17 @@
 A node reports one DiagnosticStatus named after itself: OK, WARN or ERROR with a
 message, plus key-values (counters, whether its inputs are connected). It is sent
 when the level or message changes and once a second (wall clock) otherwise, so
-rqt_runtime_monitor, Foxglove or the graph script can follow it. `inputs_connected`
+rqt_runtime_monitor, Foxglove or the graph script can follow it, and at the node's
+first check (a node with no inputs has no change to tell). It is transient-local
+(qos.DIAGNOSTICS): a reader that asks for it hears the state when it joins. `inputs_connected`
 turns true once every input subscription is matched with a publisher and the ROS
 graph names each periodic input's publisher as its sender (nodes/senders.py): the graph
 script waits for that on every node before it starts the physics, and for the
 subscriptions each of its periodic outputs (validation.SENDERS, and /clock) has matched on the
 publisher's side ("subscribers <topic>"): a message sent before that is lost, and a
 lockstep run that lost its first messages would not be deterministic. The check runs every
-CHECK_CONNECTING until then, every CHECK_CONNECTED afterwards (a wake-up fewer per 50 ms
-in every node of a running graph).
+CHECK_CONNECTING until then and while those subscriptions still change, every
+CHECK_CONNECTED afterwards (a wake-up fewer per 50 ms in every node of a running graph).
 
 The node sets its own state (`set`: ERROR for a fault, WARN for a degraded mode);
 on top of it, bad input messages rejected by the node's InputGuards within the last
@@ -23,13 +25,14 @@ once, naming the intruder ("foreign <topic>": node and GID) while it is there.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from twokpi.nodes.qos import STREAM
+from twokpi.nodes.qos import DIAGNOSTICS
 from twokpi.nodes.senders import SenderCheck
 from twokpi.nodes.validation import SENDERS, InputGuard, rejection_counts
 
@@ -42,6 +45,9 @@ REJECTION_WINDOW = 0.5
 #: Wall seconds between two checks of the input subscriptions' matches: while they are
 #: not all matched, and once they are.
 CHECK_CONNECTING, CHECK_CONNECTED = 0.05, 0.5
+#: Wall seconds after the last change of an output's matched subscriptions during which
+#: the checks stay at CHECK_CONNECTING.
+OUTPUTS_SETTLE = 2.0
 
 
 class Health:
@@ -60,16 +66,17 @@ class Health:
         self.level, self.message = self.own
         self._recent_rejections = 0
         self._counted = 0
-        self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", STREAM)
+        self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS)
         self._connected = not self.inputs
         self.outputs = [p for p in node.publishers if p.topic_name in PERIODIC_OUTPUTS]
         self._matched = self._output_matches()
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._wall = wall
         node.create_timer(1.0, self.publish, clock=wall)
-        self._input_timer = node.create_timer(
-            CHECK_CONNECTED if self._connected else CHECK_CONNECTING, self._check_inputs,
-            clock=wall)
+        self._told = False  # a node with no inputs has no change to tell: its first check tells
+        self._matched_at = time.monotonic()
+        self._input_period = CHECK_CONNECTING
+        self._input_timer = node.create_timer(CHECK_CONNECTING, self._check_inputs, clock=wall)
         if self.guards:
             node.create_timer(REJECTION_WINDOW, self._check_rejections, clock=wall)
 
@@ -84,17 +91,23 @@ class Health:
         matched = self._output_matches()
         if matched != self._matched:
             self._matched = matched
+            self._matched_at = time.monotonic()
             self.publish()
         verdicts = [check.poll().code for check in self.senders]  # each, to report each
         connected = (all(sub.get_publisher_count() > 0 for sub in self.inputs)
                      and not any(verdicts))
-        if connected != self._connected:
+        if connected != self._connected or not self._told:
             self._connected = connected
-            self.node.destroy_timer(self._input_timer)
-            self._input_timer = self.node.create_timer(
-                CHECK_CONNECTED if connected else CHECK_CONNECTING, self._check_inputs,
-                clock=self._wall)
             self.publish()
+        # Fast while connecting and while subscribers of its outputs still come (a graph
+        # starting: the graph script waits for each), slow in a settled graph.
+        settling = not connected or time.monotonic() - self._matched_at < OUTPUTS_SETTLE
+        period = CHECK_CONNECTING if settling else CHECK_CONNECTED
+        if period != self._input_period:
+            self._input_period = period
+            self.node.destroy_timer(self._input_timer)
+            self._input_timer = self.node.create_timer(period, self._check_inputs,
+                                                       clock=self._wall)
 
     def _check_rejections(self) -> None:
         total = sum(g.rejected_total for g in self.guards)
@@ -134,6 +147,7 @@ class Health:
         return [check for check in self.senders if check.verdict.code == "foreign"]
 
     def publish(self) -> None:
+        self._told = True
         status = DiagnosticStatus(level=self.level, name=self.node.get_name(),
                                   message=self.message, hardware_id="twokpi")
         values = {"inputs_connected": self._connected,

@@ -16,6 +16,11 @@ before it is taken.
 LATCHED is for data published once that late joiners must still get. EVENTS is for
 state changes published when they happen: latched too, and deep enough that a
 subscriber that is slow to take them still sees every step of a quick sequence.
+DIAGNOSTICS is /diagnostics as the nodes write it: reliable and transient-local, so a
+reader that asks for transient-local (the graph script's wait for ready) gets each node's
+current state when it joins, not at the node's next status a second later, and deep
+enough for a burst of changes; a volatile reader (rqt_runtime_monitor, the view) is
+served as by any /diagnostics.
 """
 
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -26,3 +31,5 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
 EVENTS = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                     reliability=ReliabilityPolicy.RELIABLE)
+DIAGNOSTICS = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         reliability=ReliabilityPolicy.RELIABLE)
