@@ -5,15 +5,16 @@ message, plus key-values (counters, whether its inputs are connected). It is sen
 when the level or message changes and once a second (wall clock) otherwise, so
 rqt_runtime_monitor, Foxglove or the graph script can follow it, and at the node's
 first check (a node with no inputs has no change to tell). It is transient-local
-(qos.DIAGNOSTICS): a reader that asks for it hears the state when it joins. `inputs_connected`
-turns true once every input subscription is matched with a publisher and the ROS
-graph names each periodic input's publisher as its sender (nodes/senders.py): the graph
-script waits for that on every node before it starts the physics, and for the
-subscriptions each of its periodic outputs (validation.SENDERS, and /clock) has matched on the
-publisher's side ("subscribers <topic>"): a message sent before that is lost, and a
-lockstep run that lost its first messages would not be deterministic. The check runs every
-CHECK_CONNECTING until then and while those subscriptions still change, every
-CHECK_CONNECTED afterwards (a wake-up fewer per 50 ms in every node of a running graph).
+(qos.DIAGNOSTICS): a reader that asks for it hears the state when it joins.
+`inputs_connected` turns true once every input subscription (and /clock, on sim time) is
+matched with a publisher and the ROS graph names each periodic input's publisher as its
+sender (nodes/senders.py): the graph script waits for that on every node before it starts
+the physics, and for the subscriptions each of its periodic outputs (validation.SENDERS,
+and /clock) has matched on the publisher's side ("subscribers <topic>"): a message sent
+before that is lost, and a lockstep run that lost its first messages would not be
+deterministic. The check runs every CHECK_CONNECTING until then and while those
+subscriptions still change, every CHECK_CONNECTED afterwards (a wake-up fewer per 50 ms in
+every node of a running graph).
 
 The node sets its own state (`set`: ERROR for a fault, WARN for a degraded mode);
 on top of it, bad input messages rejected by the node's InputGuards within the last
@@ -56,7 +57,10 @@ class Health:
     def __init__(self, node: Node, inputs=(), values: Callable[[], dict] | None = None,
                  guards: tuple[InputGuard, ...] = (), senders: tuple[SenderCheck, ...] = ()):
         self.node = node
-        self.inputs = list(inputs)
+        # The node's sim time (its TimeSource's /clock subscription) is an input too: until
+        # that reader has matched the clock, every measurement is in the node's future.
+        self.inputs = list(inputs) + [sub for sub in node.subscriptions
+                                      if sub.topic_name == "/clock" and sub not in inputs]
         self.senders = tuple(senders)
         for check in self.senders:
             check.on_change = lambda _check: self._refresh()
