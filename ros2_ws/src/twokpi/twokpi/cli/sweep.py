@@ -211,7 +211,7 @@ def _report(doc: dict, path: Path) -> None:
 
 
 def _interrupt(signum, frame):
-    raise KeyboardInterrupt  # SIGTERM stops like Ctrl-C: finished cases are kept
+    raise KeyboardInterrupt  # SIGINT and SIGTERM stop like Ctrl-C: finished cases are kept
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -231,7 +231,10 @@ def main(argv: list[str] | None = None) -> int:
         cases, definition = build(args)
     except (ParameterError, ClusterUnreachable) as exc:
         parser.exit(2, f"{PROG}: error: {exc}\n")
-    signal.signal(signal.SIGTERM, _interrupt)
+    # SIGINT too, explicitly: Python leaves it ignored in a process started with it ignored
+    # (a background job of a script), and the sweep would then never stop on it.
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _interrupt)
     # A lost scheduler is said in one line below, not in the client's reconnect tracebacks.
     logging.getLogger("distributed.client").setLevel(logging.CRITICAL)
     load_start = os.getloadavg()
