@@ -57,10 +57,11 @@ class Health:
     def __init__(self, node: Node, inputs=(), values: Callable[[], dict] | None = None,
                  guards: tuple[InputGuard, ...] = (), senders: tuple[SenderCheck, ...] = ()):
         self.node = node
-        # The node's sim time (its TimeSource's /clock subscription) is an input too: until
-        # that reader has matched the clock, every measurement is in the node's future.
-        self.inputs = list(inputs) + [sub for sub in node.subscriptions
-                                      if sub.topic_name == "/clock" and sub not in inputs]
+        self.inputs = list(inputs)
+        # The node's /clock readers (its TimeSource's on sim time, the planner's own) are
+        # inputs too: until they have matched the clock, every measurement is in its future.
+        self.inputs += [sub for sub in node.subscriptions
+                        if sub.topic_name == "/clock" and sub not in self.inputs]
         self.senders = tuple(senders)
         for check in self.senders:
             check.on_change = lambda _check: self._refresh()
