@@ -9,7 +9,7 @@ from twokpi_bringup.dds import PROFILES_ENV, use_graph_profile
 NS = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
 
-def test_the_profile_shortens_announcements_and_the_discovery_writers_heartbeat_only():
+def test_the_profile_shortens_announcements_and_every_writers_heartbeat_only():
     env: dict[str, str] = {}
     path = use_graph_profile(env)
     assert env == {PROFILES_ENV[0]: path} and use_graph_profile(dict(env)) is None
@@ -17,10 +17,17 @@ def test_the_profile_shortens_announcements_and_the_discovery_writers_heartbeat_
     root = ET.parse(path).getroot()
     lease = root.find(".//p:participant[@is_default_profile='true']//p:leaseAnnouncement", NS)
     assert lease.find("p:nanosec", NS).text == "200000000"
-    writers = root.findall(".//p:data_writer", NS)
-    # no default writer profile: the graph's own topics keep Fast DDS's defaults
-    assert [w.get("profile_name") for w in writers] == ["ros_discovery_info"]
-    assert writers[0].get("is_default_profile") is None
+    writers = {w.get("profile_name"): w for w in root.findall(".//p:data_writer", NS)}
+    # the default writer (every topic of the graph) and the discovery info's, 0.1 s each,
+    # and nothing else of theirs changed (no QoS, no resource limits)
+    assert set(writers) == {"twokpi_writer", "ros_discovery_info"}
+    assert writers["twokpi_writer"].get("is_default_profile") == "true"
+    for writer in writers.values():
+        assert [e.tag.split("}")[1] for e in writer.iter()] == [
+            "data_writer", "times", "heartbeatPeriod", "sec", "nanosec"]
+        period = writer.find(".//p:heartbeatPeriod", NS)
+        assert (period.find("p:sec", NS).text, period.find("p:nanosec", NS).text) == (
+            "0", "100000000")
     # nothing about where discovery goes (the range stays the environment's)
     assert root.find(".//p:initialPeersList", NS) is None
     assert root.find(".//p:transport_descriptors", NS) is None

@@ -10,8 +10,14 @@ start's noise (all seen 2.2 to 3.1 s after exec, ready 3.4 to 4.3 s, against 5 t
 - the writer of `ros_discovery_info` (which node has which entities: what the graph view
   and node names are made of) sends its heartbeat every 0.1 s (default 3 s), so that a
   reader that matched it after its last sample asks for it at once.
-The control chain's topics keep Fast DDS's defaults. A profiles file the user chose
-(FASTRTPS_DEFAULT_PROFILES_FILE or FASTDDS_DEFAULT_PROFILES_FILE) is used instead,
+A third makes a node's stop take a quarter of a second instead of more than one: every
+other writer sends its heartbeat every 0.1 s too. A reliable reader acknowledges what it
+has at a heartbeat, and a stopping node waits for those acknowledgements, so that the
+recorder has its last messages (nodes/runner.flush_publishers). With the default it waited
+out its 1 s limit at nearly every stop: a recorded graph's stop took 3.6 s, now 1.8 s. The
+realtime graph's CPU and missed instants did not change (bench_realtime, side by side).
+A profiles file the user chose (FASTRTPS_DEFAULT_PROFILES_FILE or
+FASTDDS_DEFAULT_PROFILES_FILE) is used instead,
 untouched; discovery's range (ROS_AUTOMATIC_DISCOVERY_RANGE) is not changed.
 """
 
@@ -35,6 +41,11 @@ PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
       </builtin>
     </rtps>
   </participant>
+  <data_writer profile_name="twokpi_writer" is_default_profile="true">
+    <times>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+    </times>
+  </data_writer>
   <data_writer profile_name="ros_discovery_info">
     <times>
       <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>

@@ -210,9 +210,9 @@ def flush_publishers(node: Node, timeout: float = 1.0) -> None:
     seconds at most in all.
 
     One deadline for all the publishers, not one each: a subscriber acknowledges at the
-    writer's next heartbeat (Fast DDS: every 3 s), so a wait often runs to its end, and
-    the simulator's stop took a second per stream. rclpy holds the GIL while it waits:
-    the waits cannot overlap.
+    writer's next heartbeat (Fast DDS: every 3 s, unless the graph's profile makes it 0.1 s:
+    twokpi_bringup/dds.py), so a wait often runs to its end, and the simulator's stop took
+    a second per stream. rclpy holds the GIL while it waits: the waits cannot overlap.
     """
     deadline = time.monotonic() + timeout
     for publisher in node.publishers:
