@@ -31,10 +31,12 @@ pytestmark = [
 
 HOLD, BEFORE, OUTAGE = 6.0, 1.5, 0.5
 #: The arm's limits in the WINDOW after the drive's trip: the brakes close at the trip, so
-#: it barely moves (docs/multi-host.md: peak 0.197 rad/s, the hold's own motion at the
-#: trip, and 0.005 rad of travel); twice and four times that, where the faults issue's
-#: 1 rad/s and 0.25 rad would let a drive that never braked pass.
-MAX_SPEED, MAX_TRAVEL, WINDOW_NS = 0.4, 0.02, 4 * NS
+#: it barely travels (docs/multi-host.md: 0.005 rad), but the pendulum, uncontrolled from
+#: the trip, falls and pulls on the braked arm: peak 0.197 rad/s in docs/multi-host.md,
+#: 0.438 once with the machine loaded by a second test run, 0.49 in the faults tests'
+#: holds. 0.8 rad/s is that and a half; the travel, four times what is measured, is what
+#: catches a drive that never braked (the faults issue's 0.25 rad would not).
+MAX_SPEED, MAX_TRAVEL, WINDOW_NS = 0.8, 0.02, 4 * NS
 N_ARM = 3
 LINKFAULT = Path(__file__).parents[1] / "support" / "linkfault.py"
 

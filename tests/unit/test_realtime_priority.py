@@ -11,12 +11,15 @@ import time
 from pathlib import Path
 
 import pytest
+from capabilities import fifo_refused, unprivileged, unprivileged_refused
 from twokpi.nodes.realtime import FIFO_ENV, fifo_priority, set_fifo
 from twokpi_bringup.graph import REALTIME_CHAIN, REALTIME_PRIORITY, Graph, chain_priority
 
 BIN = Path(sys.executable).parent
-ROOT = os.geteuid() == 0
-PR_CAPBSET_DROP, CAP_SYS_NICE = 24, 23
+#: Skips on the capability itself (tests/support/capabilities.py), never on being root.
+needs_fifo = pytest.mark.skipif(bool(fifo_refused()), reason=f"SCHED_FIFO: {fifo_refused()}")
+needs_unprivileged = pytest.mark.skipif(bool(unprivileged_refused()),
+                                        reason=unprivileged_refused())
 
 
 def test_priority_text_is_checked():
@@ -48,7 +51,7 @@ def _policies(pid: int) -> set[tuple[int, int]]:
     return out
 
 
-@pytest.mark.skipif(not ROOT, reason="SCHED_FIFO needs root (CI runs as root)")
+@needs_fifo
 def test_set_fifo_covers_every_thread_of_a_process():
     code = "import threading, time; threading.Thread(target=time.sleep, args=(60,)).start(); " \
            "print('up', flush=True); time.sleep(60)"
@@ -63,23 +66,12 @@ def test_set_fifo_covers_every_thread_of_a_process():
         child.wait()
 
 
-def _without_sys_nice():
-    """In the child before exec: no CAP_SYS_NICE (out of the bounding set, so the
-    command loses it) and an rtprio limit of 0, as for an ordinary user."""
-    import ctypes
-    import resource
-
-    if ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_CAPBSET_DROP, CAP_SYS_NICE) != 0:
-        raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP)")
-    resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
-
-
-@pytest.mark.skipif(not ROOT, reason="needs root to take the privilege away from a command")
+@needs_unprivileged
 def test_refusal_without_the_privilege_is_one_line(ros_env):
     """Without CAP_SYS_NICE: twokpi-graph --fifo says what is missing, exit 2, before it
     starts anything."""
     out = subprocess.run([str(BIN / "twokpi-graph"), "--fifo", "10"], capture_output=True,
-                         text=True, env=ros_env, timeout=60, preexec_fn=_without_sys_nice)
+                         text=True, env=ros_env, timeout=60, preexec_fn=unprivileged())
     assert out.returncode == 2, out.stderr
     assert "SCHED_FIFO priority 10 refused: it needs root, CAP_SYS_NICE" in out.stderr
     assert "Traceback" not in out.stderr and "ready" not in out.stdout
@@ -97,7 +89,7 @@ def test_bad_values_are_one_line_errors(ros_env):
     assert "Traceback" not in node.stderr
 
 
-@pytest.mark.skipif(not ROOT, reason="SCHED_FIFO needs root (CI runs as root)")
+@needs_fifo
 def test_a_node_goes_real_time_once_built_and_exits_cleanly(ros_env):
     node = subprocess.Popen([str(BIN / "twokpi-derivator")], env={**ros_env, FIFO_ENV: "5"},
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -116,7 +108,8 @@ def test_a_node_goes_real_time_once_built_and_exits_cleanly(ros_env):
         node.wait()
 
 
-@pytest.mark.skipif(not ROOT, reason="needs root to take the privilege away from a command")
+@needs_fifo  # both sides: the priority where allowed, and without the privilege
+@needs_unprivileged
 def test_realtime_mode_takes_the_priority_where_allowed_and_warns_where_not(ros_env):
     assert chain_priority(None, "realtime") == REALTIME_PRIORITY
     assert chain_priority(None, "lockstep") == 0
@@ -124,7 +117,17 @@ def test_realtime_mode_takes_the_priority_where_allowed_and_warns_where_not(ros_
     code = ("from twokpi_bringup.graph import chain_priority; "
             "print(chain_priority(None, 'realtime'))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=ros_env, timeout=60, preexec_fn=_without_sys_nice)
+                         env=ros_env, timeout=60, preexec_fn=unprivileged())
     assert out.returncode == 0 and out.stdout.strip() == "0", out.stderr
     assert "warning: SCHED_FIFO priority 10 refused" in out.stderr
     assert "--fifo 0 silences this" in out.stderr
+
+
+@needs_unprivileged
+def test_a_command_run_without_the_privilege_is_refused_sched_fifo():
+    """What the refusal tests rely on: their commands really lack the privilege."""
+    code = ("from twokpi.nodes.realtime import check_fifo\n"
+            "try:\n    check_fifo(10)\nexcept PermissionError as err:\n    print(err)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, preexec_fn=unprivileged())
+    assert out.returncode == 0 and "SCHED_FIFO priority 10 refused" in out.stdout, out
