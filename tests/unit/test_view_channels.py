@@ -38,7 +38,7 @@ def test_channel_spec_of_an_unknown_type_is_a_bag_error():
         channel_spec("/x", "no_such_pkg/msg/Nothing", [STREAM], MessageDefinitions())
 
 
-def test_demand_reports_each_subscription_and_the_last_unsubscription():
+def test_demand_reports_each_subscription_and_unsubscription():
     demand = Demand()
     demand.subscribe("/a", 1)
     demand.subscribe("/a", 2)
@@ -48,8 +48,8 @@ def test_demand_reports_each_subscription_and_the_last_unsubscription():
     demand.unsubscribe("/a", 2)
     demand.unsubscribe("/b", 7)  # never subscribed: a client's mistake, no harm
     assert not demand.watched("/a")
-    assert demand.changes() == [("/a", 1, True), ("/a", 2, True), ("/a", 2, False),
-                                ("/b", 7, False)]
+    assert demand.changes() == [("/a", 1, True), ("/a", 2, True), ("/a", 1, False),
+                                ("/a", 2, False), ("/b", 7, False)]
     assert demand.changes() == []
 
 

@@ -158,6 +158,10 @@ class JointControllerNode(Node):
             "following": not self.instants.stop.engaged, "stop_reason": self.stop_reason,
             # the control instant the arm began to stop at (-1: following)
             "stopped_since_ns": self.instants.stopped_since_ns,
+            # the newest stamp of each input it has had (-1: none yet): what a stop for a
+            # stale input is measured from
+            "last_joint_state_ns": _newest(self.instants.joint_states_watch),
+            "last_setpoint_ns": _newest(self.instants.setpoints_watch),
             "emergency_stop": self.instants.emergency_stop,
             "drive_fault": self.instants.drive_fault,
             "late_answers": self.instants.late_answers, "commands": self.commands,
@@ -281,6 +285,10 @@ class JointControllerNode(Node):
             tau = self.safe_loop.torque(a.qd[:n], a.qd_set, effort_ref)
         self.commands += 1
         self.pub.publish(self.out.write(a.stamp_ns, effort=tau))
+
+
+def _newest(watch) -> int:
+    return -1 if watch.last_ns is None else watch.last_ns
 
 
 def main(argv=None) -> int:

@@ -77,6 +77,10 @@ class View(Node):
         self._refused: set[str] = set()
         self._demand = Demand()
         self._latched = Latched()
+        #: The clients of each latched topic that have had its kept messages: its new
+        #: messages go to them alone (a broadcast would also reach a client the server has
+        #: just subscribed, which the next poll hands the kept messages: twice).
+        self._handed: dict[str, set[int]] = {}
         self._arrival = ArrivalClock(sim_time=True)
         self._sent_time: int | None = None
         try:
@@ -143,10 +147,14 @@ class View(Node):
                 continue
             if subscribed:
                 self._take(topic)
-                # Each client of the server is a sink of its own, by the client's id.
-                for log_time, data in self._latched.kept(topic):
-                    self._channels[topic].log(data, log_time=log_time, sink_id=client)
-            elif not self._always_taken(topic) and not self._demand.watched(topic):
+                if self._latched.is_latched(topic):
+                    # Each client of the server is a sink of its own, by the client's id.
+                    for log_time, data in self._latched.kept(topic):
+                        self._channels[topic].log(data, log_time=log_time, sink_id=client)
+                    self._handed.setdefault(topic, set()).add(client)
+                continue
+            self._handed.get(topic, set()).discard(client)
+            if not self._always_taken(topic) and not self._demand.watched(topic):
                 taker = self._takers.pop(topic, None)
                 if taker is not None:
                     self._inner.destroy_subscription(taker.subscription)
@@ -168,7 +176,12 @@ class View(Node):
         forwarded = 0
         for log_time, sample in self._arrival.stamp(samples, fallback):
             self._latched.keep(sample.topic, log_time, sample.data)
-            if self._demand.watched(sample.topic):
+            if self._latched.is_latched(sample.topic):
+                for client in self._handed.get(sample.topic, ()):
+                    self._channels[sample.topic].log(sample.data, log_time=log_time,
+                                                     sink_id=client)
+                    forwarded += 1
+            elif self._demand.watched(sample.topic):
                 self._channels[sample.topic].log(sample.data, log_time=log_time)
                 forwarded += 1
         now = self._arrival.sim_now

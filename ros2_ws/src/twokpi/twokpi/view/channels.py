@@ -52,8 +52,9 @@ def channel_spec(topic: str, type_name: str, offers: Sequence[QosProfile],
 
 
 class Demand:
-    """Which clients want which topic; tells when a topic gains its first or loses its
-    last subscriber (the node subscribes to the ROS topic only while someone watches)."""
+    """Which clients want which topic, and each change of it in order (the node subscribes
+    to the ROS topic only while someone watches, and hands each new watcher of a latched
+    topic its kept messages)."""
 
     def __init__(self):
         self._lock = threading.Lock()
@@ -69,10 +70,8 @@ class Demand:
     def unsubscribe(self, topic: str, client: int) -> None:
         """A client unsubscribed or left (server thread)."""
         with self._lock:
-            clients = self._clients.get(topic, set())
-            clients.discard(client)
-            if not clients:
-                self._changes.append((topic, client, False))
+            self._clients.get(topic, set()).discard(client)
+            self._changes.append((topic, client, False))
 
     def watched(self, topic: str) -> bool:
         with self._lock:
@@ -80,7 +79,7 @@ class Demand:
 
     def changes(self) -> list[tuple[str, int, bool]]:
         """Since the last call, oldest first (node thread): (topic, client, True) for each
-        new subscription, (topic, client, False) when a topic lost its last subscriber."""
+        subscription, (topic, client, False) for each unsubscription."""
         with self._lock:
             out, self._changes = self._changes, []
             return out
