@@ -12,6 +12,7 @@ starts (IN_GRAPH set) skips that wait: the script has checked the domain already
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import os
 import signal
 import sys
@@ -147,6 +148,7 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
     context = rclpy.context.Context()
     rclpy.init(args=rclpy_args, context=context, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Node] = []
+    executor = None
     try:
         try:
             priority = fifo_priority(os.environ.get(FIFO_ENV))
@@ -176,6 +178,16 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
         print(f"{rclpy_args[0]}: {err}", file=sys.stderr)
         return 2
     finally:
+        # A stop that hangs says where: every thread's stack on stderr (the node's log).
+        faulthandler.dump_traceback_later(STOP_DUMP_AFTER)
+        if executor is not None:
+            # The executor lets go of the nodes' entities before they are destroyed, as
+            # rclpy.spin does. (Before, they were destroyed under a live events executor;
+            # twice in some thousand stops a derivator did not exit within 20 s, cause
+            # not found.)
+            for node in nodes:
+                executor.remove_node(node)
+            executor.shutdown(timeout_sec=1.0)
         for node in nodes:
             close = getattr(node, "close", None)
             if close:
@@ -185,6 +197,10 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
         context.try_shutdown()
     return 0
 
+
+#: Wall s after which a node still stopping dumps its threads' stacks (a graph kills a
+#: node 20 s after its SIGINT).
+STOP_DUMP_AFTER = 5.0
 
 #: Executor of every node script, by the TWOKPI_EXECUTOR environment variable.
 EXECUTORS = ("events", "single")
