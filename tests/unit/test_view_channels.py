@@ -75,8 +75,8 @@ def test_latched_keeps_the_last_depth_messages_of_latched_topics_only():
     latched = Latched()
     latched.add_topic("/mode", 2)
     for i in range(3):
-        latched.keep("/mode", i, bytes([i]))
-        latched.keep("/stream", i, bytes([i]))
+        assert latched.keep("/mode", i, bytes([i]))
+        assert not latched.keep("/stream", i, bytes([i]))
     assert latched.kept("/mode") == [(1, b"\x01"), (2, b"\x02")]
     assert latched.kept("/stream") == []
     assert latched.is_latched("/mode") and not latched.is_latched("/stream")

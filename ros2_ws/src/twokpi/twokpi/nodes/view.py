@@ -175,8 +175,7 @@ class View(Node):
         fallback = 0 if self._inner.count_publishers(CLOCK_TOPIC) else time.time_ns()
         forwarded = 0
         for log_time, sample in self._arrival.stamp(samples, fallback):
-            self._latched.keep(sample.topic, log_time, sample.data)
-            if self._latched.is_latched(sample.topic):
+            if self._latched.keep(sample.topic, log_time, sample.data):
                 for client in self._handed.get(sample.topic, ()):
                     self._channels[sample.topic].log(sample.data, log_time=log_time,
                                                      sink_id=client)

@@ -100,11 +100,13 @@ class Latched:
         with self._lock:
             return topic in self._kept
 
-    def keep(self, topic: str, log_time: int, data: bytes) -> None:
+    def keep(self, topic: str, log_time: int, data: bytes) -> bool:
+        """Keep the message if `topic` is latched; whether it is."""
         with self._lock:
             kept = self._kept.get(topic)
             if kept is not None:
                 kept.append((log_time, data))
+            return kept is not None
 
     def kept(self, topic: str) -> list[tuple[int, bytes]]:
         """(log time, CDR bytes) of the kept messages, oldest first."""
