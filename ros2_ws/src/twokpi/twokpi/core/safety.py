@@ -163,7 +163,7 @@ class ManeuverSupervisor:
 
         normal   → aborted   the angle error exceeds `abort_angle` while the pendulum is
                              held upright, the input was lost (the arm was stopped
-                             meanwhile), or emergency stop
+                             meanwhile) unless it hangs at rest, or emergency stop
         aborted  → damping   no emergency stop, and S has stopped (|V_S| < REST_SPEED)
         damping  → settling  swing amplitude < HANDOVER_AMPLITUDE
         settling → normal    |H − H^r| < SETTLED_POSITION, amplitude < SETTLED_AMPLITUDE
@@ -187,7 +187,8 @@ class ManeuverSupervisor:
 
     def step(self, *, t: float, emergency_stop: bool, angle_error: float, amplitude: float,
              position_error: float, s_speed: float, upright: bool = False,
-             input_lost: str = "", drive_fault: bool = False, law_fault: str = "") -> bool:
+             input_lost: str = "", drive_fault: bool = False, law_fault: str = "",
+             resting: bool = False) -> bool:
         """Advance on the measurement of one control instant at time `t` (s); True if
         the mode changed.
 
@@ -198,7 +199,12 @@ class ManeuverSupervisor:
         joint controller stopped the arm meanwhile, so a manoeuvre cannot be resumed, and
         a pendulum swinging through its reference for an instant must not be taken for
         one still balanced. `law_fault` says why the law failed ("" if it did not): it
-        is not run again, so the manoeuvre stays aborted, the arm at rest.
+        is not run again, so the manoeuvre stays aborted, the arm at rest. `resting`: the
+        pendulum hangs with no manoeuvre in force (idle_down), its swing below
+        START_AMPLITUDE: an interruption then has nothing to abort, and the law goes on
+        from a reset state, as a controller that starts does (a gap in a graph's first
+        second aborted nothing, yet made the pendulum controller refuse plans for over a
+        second while it damped and settled).
         """
         before = self.mode
         if emergency_stop or drive_fault or law_fault:
@@ -210,7 +216,7 @@ class ManeuverSupervisor:
             self.mode = ABORTED
             self.reason = (f"started with the pendulum swinging {math.degrees(amplitude):.0f}° "
                            "from hanging: damping it first")
-        elif self.mode == "normal" and input_lost:
+        elif self.mode == "normal" and input_lost and not resting:
             self.mode = ABORTED
             self.reason = input_lost
         elif self.mode == "normal" and upright and angle_error > self.abort_angle:
