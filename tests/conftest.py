@@ -39,3 +39,18 @@ def pytest_report_header(config):
 def ros_env() -> dict[str, str]:
     """The environment for a child ROS process of this test run."""
     return dict(os.environ)
+
+
+@pytest.fixture
+def own_domain(monkeypatch) -> int:
+    """A free ROS domain of this test's own, made the environment's for the test: an
+    rclpy context made after it (request it before `ros_context`) and the children
+    started meanwhile are on it. No endpoint an earlier test left on the run's domain
+    (a killed node's, until its lease ends) can stand in for one this test waits for."""
+    from twokpi.rosdomain import CLAIMED_ENV, claim_domain_id
+
+    lock = claim_domain_id("twokpi test (own domain)")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(lock.domain_id))
+    monkeypatch.setenv(CLAIMED_ENV, str(lock.domain_id))
+    yield lock.domain_id
+    lock.handle.close()

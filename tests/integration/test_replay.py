@@ -160,7 +160,11 @@ def test_loop_plays_each_message_again(executor, tmp_path):
     assert listener.clocks == [T0 + i * PERIOD for i in range(N)] * 2
 
 
-def test_cli_takes_ros2_bag_play_flags(executor, tmp_path):
+def test_cli_takes_ros2_bag_play_flags(own_domain, executor, tmp_path):
+    # On a domain of its own: the replay starts once /joint_states and /clock have a
+    # subscriber, and one left on the run's domain would let it start before the listener
+    # is matched, which would then miss the first messages (seen once on a busy machine).
+    assert executor.context.get_domain_id() == own_domain
     bag = _write_bag(tmp_path / "bag", with_clock=False)
     listener = Listener(executor)
     child = start_cli("replay", str(bag), "-r", "4", "--topics", "/joint_states", "--start-offset",
