@@ -162,15 +162,18 @@ def test_loop_plays_each_message_again(executor, tmp_path):
 
 def test_cli_takes_ros2_bag_play_flags(own_domain, executor, tmp_path):
     # On a domain of its own: the replay starts once /joint_states and /clock have a
-    # subscriber, and one left on the run's domain would let it start before the listener
-    # is matched, which would then miss the first messages (seen once on a busy machine).
+    # subscriber, and one an earlier test left on the run's domain (a killed node's, until
+    # its lease ends) would let it start before the listener is matched.
     assert executor.context.get_domain_id() == own_domain
     bag = _write_bag(tmp_path / "bag", with_clock=False)
     listener = Listener(executor)
     child = start_cli("replay", str(bag), "-r", "4", "--topics", "/joint_states", "--start-offset",
                         "0.2", "-d", "0.1", "--clock", "500", "--wait", "20")
     try:
-        assert executor.spin_until(lambda: len(listener.positions) == N - 50, timeout=30)
+        # The last messages too: the replay waits for their acknowledgement before it
+        # exits (without, 4 runs in 110 lost 1 to 3 of them).
+        assert executor.spin_until(lambda: len(listener.positions) == N - 50, timeout=30), \
+            f"{len(listener.positions)} of {N - 50} messages came: {listener.positions}"
         out, err = child.communicate(timeout=30)
     finally:
         child.kill()

@@ -8,7 +8,9 @@ recorded bytes with the recorded types and QoS, paced by the log times. /clock i
 generated from the log times (by default, unlike `ros2 bag play`: the graph runs on sim
 time) unless the bag recorded its own (then that one is replayed). With --view,
 twokpi-view serves the replay to Foxglove meanwhile (its own process, stopped with the
-replay). Ctrl-C stops cleanly.
+replay). Ctrl-C stops cleanly. Before it exits, the replay waits up to 1 s until every
+reliable subscriber has acknowledged what it published, as the graph's nodes do: one
+that matched the replay's publishers late still gets the first messages.
 """
 
 from __future__ import annotations
@@ -100,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.utilities import remove_ros_args
 
     from twokpi.nodes.replay import Replay
+    from twokpi.nodes.runner import flush_publishers
 
     args = _parser().parse_args(remove_ros_args(argv)[1:])
     try:
@@ -131,6 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     except BagError as exc:
         return fail(PROG, exc)
     finally:
+        flush_publishers(replay)
         if view is not None:
             _stop_view(view)
         replay.destroy_node()
