@@ -179,12 +179,16 @@ def test_supervisor_aborts_a_manoeuvre_whose_measurements_were_interrupted():
 def test_supervisor_goes_on_after_an_interruption_while_the_pendulum_hangs_at_rest():
     """Nothing to abort while idle hanging at rest (a gap in a graph's first second); a
     manoeuvre, or a pendulum left swinging, is aborted as before."""
+    lost = "no joint states for 0.056 s"
     sup = ManeuverSupervisor(abort_angle=0.35)
-    assert not _step(sup, amplitude=0.001, input_lost="no joint states for 0.056 s",
-                     resting=True)
+    assert not _step(sup, amplitude=0.001, input_lost=lost, hanging_idle=True)
     assert sup.mode == "normal" and sup.following
-    assert _step(sup, amplitude=0.001, input_lost="no joint states for 0.056 s")
+    assert _step(sup, amplitude=0.001, input_lost=lost)  # a manoeuvre in force
     assert sup.mode == ABORTED
+    swinging = ManeuverSupervisor(abort_angle=0.35)
+    assert not _step(swinging, amplitude=0.001)
+    assert _step(swinging, amplitude=START_AMPLITUDE + 0.1, input_lost=lost, hanging_idle=True)
+    assert swinging.mode == ABORTED
 
 
 def test_supervisor_holds_the_abort_while_the_emergency_stop_is_active():

@@ -9,8 +9,8 @@ generated from the log times (by default, unlike `ros2 bag play`: the graph runs
 time) unless the bag recorded its own (then that one is replayed). With --view,
 twokpi-view serves the replay to Foxglove meanwhile (its own process, stopped with the
 replay). Ctrl-C stops cleanly. Before it exits, the replay waits up to 1 s until every
-reliable subscriber has acknowledged what it published, as the graph's nodes do: one
-that matched the replay's publishers late still gets the first messages.
+reliable subscriber has acknowledged what it published, as the graph's nodes do: exiting
+right after the last publish lost a subscriber's last messages now and then.
 """
 
 from __future__ import annotations

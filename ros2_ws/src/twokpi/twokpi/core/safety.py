@@ -163,7 +163,8 @@ class ManeuverSupervisor:
 
         normal   → aborted   the angle error exceeds `abort_angle` while the pendulum is
                              held upright, the input was lost (the arm was stopped
-                             meanwhile) unless it hangs at rest, or emergency stop
+                             meanwhile) unless it hangs idle, swinging below
+                             START_AMPLITUDE, or emergency stop
         aborted  → damping   no emergency stop, and S has stopped (|V_S| < REST_SPEED)
         damping  → settling  swing amplitude < HANDOVER_AMPLITUDE
         settling → normal    |H − H^r| < SETTLED_POSITION, amplitude < SETTLED_AMPLITUDE
@@ -188,7 +189,7 @@ class ManeuverSupervisor:
     def step(self, *, t: float, emergency_stop: bool, angle_error: float, amplitude: float,
              position_error: float, s_speed: float, upright: bool = False,
              input_lost: str = "", drive_fault: bool = False, law_fault: str = "",
-             resting: bool = False) -> bool:
+             hanging_idle: bool = False) -> bool:
         """Advance on the measurement of one control instant at time `t` (s); True if
         the mode changed.
 
@@ -199,12 +200,12 @@ class ManeuverSupervisor:
         joint controller stopped the arm meanwhile, so a manoeuvre cannot be resumed, and
         a pendulum swinging through its reference for an instant must not be taken for
         one still balanced. `law_fault` says why the law failed ("" if it did not): it
-        is not run again, so the manoeuvre stays aborted, the arm at rest. `resting`: the
-        pendulum hangs with no manoeuvre in force (idle_down), its swing below
-        START_AMPLITUDE: an interruption then has nothing to abort, and the law goes on
-        from a reset state, as a controller that starts does (a gap in a graph's first
-        second aborted nothing, yet made the pendulum controller refuse plans for over a
-        second while it damped and settled).
+        is not run again, so the manoeuvre stays aborted, the arm at rest. `hanging_idle`:
+        the reference of this instant holds the pendulum hanging at rest (idle_down, no
+        manoeuvre in force). An interruption then, with a swing below START_AMPLITUDE,
+        has nothing to abort, and the law goes on from a reset state, as a controller
+        that starts does (a gap in a graph's first second aborted nothing, yet made the
+        pendulum controller refuse plans for over a second while it damped and settled).
         """
         before = self.mode
         if emergency_stop or drive_fault or law_fault:
@@ -216,7 +217,8 @@ class ManeuverSupervisor:
             self.mode = ABORTED
             self.reason = (f"started with the pendulum swinging {math.degrees(amplitude):.0f}° "
                            "from hanging: damping it first")
-        elif self.mode == "normal" and input_lost and not resting:
+        elif (self.mode == "normal" and input_lost
+              and not (hanging_idle and amplitude < START_AMPLITUDE)):
             self.mode = ABORTED
             self.reason = input_lost
         elif self.mode == "normal" and upright and angle_error > self.abort_angle:

@@ -51,14 +51,7 @@ from twokpi.core.model import load_robot_model
 from twokpi.core.pendulum_control import UP, PendulumDiagnostics
 from twokpi.core.plugins import LawError, run_law
 from twokpi.core.reference_track import ReferenceTrack
-from twokpi.core.safety import (
-    ABORTED,
-    DAMPING,
-    SETTLING,
-    STALE_INPUT,
-    START_AMPLITUDE,
-    ManeuverSupervisor,
-)
+from twokpi.core.safety import ABORTED, DAMPING, SETTLING, STALE_INPUT, ManeuverSupervisor
 from twokpi.core.tf_tree import WORLD
 from twokpi.nodes.convert import NS, ns_to_stamp, seconds_to_ns
 from twokpi.nodes.health import ERROR, OK, WARN, Health
@@ -114,7 +107,6 @@ class PendulumControllerNode(Node):
         self.emergency_stop = False
         self.drive_fault = False
         self.mode = ""
-        self.judged_mode = ""  # the mode of the last instant judged (never stale_input)
         self.pub_setpoint = self.create_publisher(JointState, "/joint_velocity_setpoint",
                                                   STREAM)
         self.pub_state = self.create_publisher(PendulumState, "/pendulum_state", STREAM)
@@ -172,13 +164,12 @@ class PendulumControllerNode(Node):
             return
         h, v_h, s = (diag.h, diag.v_h, diag.s) if diag else self.loop.measure(q, qd)
         v_s = jacobian_s(self.model, q[: self.n_arm]) @ qd[: self.n_arm]
-        amplitude = self.damper.amplitude(h, v_h, s, v_s)
         changed = self.supervisor.step(
             t=stamp_ns / NS, emergency_stop=self.emergency_stop, drive_fault=self.drive_fault,
             angle_error=diag.angle_error if diag else 0.0,
             upright=diag is not None and diag.mode == "idle_up",
-            resting=self.judged_mode == "idle_down" and amplitude < START_AMPLITUDE,
-            amplitude=amplitude,
+            hanging_idle=diag is not None and diag.mode == "idle_down",
+            amplitude=self.damper.amplitude(h, v_h, s, v_s),
             position_error=float(np.linalg.norm(h - self.rest.h)),
             s_speed=float(np.linalg.norm(v_s)), input_lost=self.input_lost,
             law_fault=self.law_fault)
@@ -201,8 +192,7 @@ class PendulumControllerNode(Node):
         if mode == DAMPING:
             qd_set = within_speed_limits(qd_set, self.model.velocity_limit[: self.n_arm])
         self.steps += 1
-        self.judged_mode = diag.mode if mode == "normal" else mode
-        self._set_mode(self.judged_mode)
+        self._set_mode(diag.mode if mode == "normal" else mode)
         self.pub_setpoint.publish(self.out_setpoint.write(stamp_ns, velocity=qd_set))
         if self.pub_state.get_subscription_count():  # tools only: not built for no one
             self.pub_state.publish(self._state_msg(stamp_ns, t_rel, ref, diag))
