@@ -1,15 +1,23 @@
-"""The control stack against the pybullet plant, no ROS (harness/closed_loop.py).
+"""The control stack against the pybullet plant, no ROS (harness/closed_loop.py; the
+swing damper after a fall: harness/fall_recovery.py).
 
 Paper parameters (§6.1): derivator 4 ms, controllers every 12 ms, 66 ms velocity loop,
 σ = 150, 225, 675 ms. Fig. 3: swing up, 3 s upright, swing down.
 """
 
+import math
+
 import numpy as np
 import pytest
 from plans import swing_up, up_hold_down  # noqa: F401 (fixtures)
+from twokpi.core.damping import SPEED_SHARE
+from twokpi.core.model import load_robot_model
+from twokpi.core.safety import HANDOVER_AMPLITUDE
 from twokpi.harness.closed_loop import run_maneuver
+from twokpi.harness.fall_recovery import recover_from_fall
 
 FIVE_DEG = np.radians(5.0)
+MODEL = load_robot_model()
 
 
 def assert_success(summary):
@@ -69,3 +77,18 @@ def test_robust_loop_holds_up_hold_down_with_a_wrong_manipulator_mass(up_hold_do
     paper = run_maneuver(up_hold_down, velocity_loop="paper", **kwargs).summary()
     assert paper["max_angle_from_up_in_hold_deg"] > 2.0  # what the robust loop is for
     assert not paper["success"]
+
+
+@pytest.mark.parametrize("direction_deg, fall_time", [(225, 1.1), (270, 1.1), (315, 0.9)])
+def test_a_pendulum_fallen_from_upright_is_damped_the_arm_within_its_speed_share(
+        direction_deg, fall_time):
+    """Falls whose damping drove the arm into a singular pose through the manoeuvres'
+    inverse (d = 0.01 m): 18 to 31 rad/s asked, 14 to 18 rad/s reached with a cap at
+    9 rad/s, the set-points flipping every instant (docs/faults.md). With the damper's
+    own inverse, 8 ms command latency: peaks 6.2 to 7.2 rad/s (the bound, 60 % of the
+    15 rad/s limits, is 9), about 1° of swing left after 4 s."""
+    out = recover_from_fall(math.radians(direction_deg), fall_time, command_latency=0.008)
+    assert (out.peak_setpoint <= SPEED_SHARE * MODEL.velocity_limit[:3] + 1e-9).all()
+    # the loop's lag may carry the arm past its set-point: a tenth of the bound allowed
+    assert (out.peak_speed < 1.1 * SPEED_SHARE * MODEL.velocity_limit[:3]).all(), out
+    assert out.final_amplitude < HANDOVER_AMPLITUDE, out

@@ -212,7 +212,7 @@ def test_supervisor_aborts_for_good_once_the_pendulum_law_failed():
 
 
 def test_swing_energy_and_amplitude(model):
-    damper = SwingDamper(model.l_h, model.g)
+    damper = SwingDamper(model.l_h, model.g, min(model.velocity_limit[:3]))
     s, zero = np.zeros(3), np.zeros(3)
     down, up = np.array([0, 0, -model.l_h]), np.array([0, 0, model.l_h])
     assert damper.energy(down, zero, s, zero) == pytest.approx(0.0, abs=1e-12)
@@ -247,7 +247,7 @@ def test_rest_law_loses_a_large_swing_that_the_damper_brings_back_to_rest(model)
     tilted = np.array([math.sin(1.5), 0.0, -math.cos(1.5)])
     lost = run_reduced(rest, initial_u=tilted, t_before=0.0, t_after=0.0)
     assert np.linalg.norm(lost.h[-1] - lost.h_ref[-1]) > 1.0
-    damper = SwingDamper(model.l_h, model.g)
+    damper = SwingDamper(model.l_h, model.g, min(model.velocity_limit[:3]))
     for angle, out_of_plane in ((1.5, 0.0), (3.0, 0.3)):
         u0 = np.array([math.sin(angle), out_of_plane, -math.cos(angle)])
         log = run_reduced(rest, initial_u=u0, t_before=0.0, t_after=0.0,
@@ -259,27 +259,32 @@ def test_rest_law_loses_a_large_swing_that_the_damper_brings_back_to_rest(model)
         assert np.linalg.norm(log.v_set, axis=1).max() <= damper.max_speed + 1e-12
 
 
-def test_damping_set_points_stay_within_the_joints_speed_limits(model):
-    """The damper's Cartesian set-point through the arm's Jacobian at the poses it meets,
-    S swept over its reach around home and the pendulum in every direction: scaled down
-    alike on all joints where one would pass 60 % of its limit, same direction."""
-    from twokpi.core.damping import SPEED_SHARE, within_speed_limits
+def test_damping_set_points_stay_within_the_joints_speed_limits_at_any_pose(model):
+    """The damper's joint speeds for its Cartesian set-point at the poses it meets, S
+    swept over its reach around home and the pendulum in every direction, and at singular
+    poses (elbow stretched or folded): within SPEED_SHARE of each joint's limit, where
+    the manoeuvres' lightly damped inverse asks for more; and J J⁺ never turns S against
+    V."""
+    from twokpi.core.damping import SPEED_SHARE
     from twokpi.core.kinematics import jacobian_s
     from twokpi.core.velocity_map import joint_velocity_setpoint
 
-    damper = SwingDamper(model.l_h, model.g)
+    damper = SwingDamper(model.l_h, model.g, min(model.velocity_limit[:3]))
     limit = model.velocity_limit[:3]
     rng = np.random.default_rng(7)
-    scaled = 0
-    for _ in range(2000):
-        q_arm = rng.uniform(model.position_lower[:3], model.position_upper[:3])
+    poses = [rng.uniform(model.position_lower[:3], model.position_upper[:3])
+             for _ in range(2000)]
+    poses += [np.array([q1, q2, q3]) for q1 in (0.0, 1.0) for q2 in (0.0, 1.2)
+              for q3 in (0.0, -2.9)]
+    faster = 0
+    for q_arm in poses:
         u = rng.normal(size=3)
         s = rng.normal(size=3) * 0.3
         v = damper.setpoint(s + model.l_h * u / np.linalg.norm(u), s, np.zeros(3))
-        asked = joint_velocity_setpoint(jacobian_s(model, q_arm), v, np.zeros(3))
-        bounded = within_speed_limits(asked, limit)
-        assert (np.abs(bounded) <= SPEED_SHARE * limit + 1e-9).all()
-        ratio = bounded / np.where(asked == 0.0, 1.0, asked)
-        assert np.allclose(ratio, ratio[0]) and 0.0 < ratio[0] <= 1.0
-        scaled += ratio[0] < 1.0
-    assert scaled > 0  # some poses do ask for more than the limits allow
+        jacobian = jacobian_s(model, q_arm)
+        qd = damper.joint_setpoint(jacobian, v)
+        assert (np.abs(qd) <= SPEED_SHARE * limit + 1e-9).all(), (q_arm, qd)
+        assert (jacobian @ qd) @ v >= -1e-12
+        faster += (np.abs(joint_velocity_setpoint(jacobian, v, np.zeros(3)))
+                   > SPEED_SHARE * limit).any()
+    assert faster > 0  # some poses do ask for more through the manoeuvres' inverse

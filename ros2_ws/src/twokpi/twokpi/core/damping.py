@@ -27,31 +27,33 @@ import math
 
 import numpy as np
 
-#: Share of each joint's speed limit the damping may ask for. Near the arm's singular
-#: poses J⁺V grows past the joints' limits (18.7 rad/s of θ1 asked once), and the
-#: velocity loop lags and overshoots its set-point; the limit itself is the drive's.
+from twokpi.core.velocity_map import damped_inverse
+
+#: Share of the arm joints' smallest speed limit the damping may ask for (9 rad/s of
+#: 15). The damped least-squares inverse that maps V to joint speeds is damped just
+#: enough for it (`SwingDamper.jacobian_damping`), at any pose: near the arm's singular
+#: poses the lightly damped inverse of the manoeuvres asked for up to 22 rad/s, and a
+#: cap on those set-points let them flip every control instant. Half this share (twice
+#: the damping) left the arm stuck at a singular pose, unable to damp (docs/faults.md).
 SPEED_SHARE = 0.6
-
-
-def within_speed_limits(qd_set, limit, share: float = SPEED_SHARE) -> np.ndarray:
-    """Joint set-points scaled down, all joints alike, so that none asks more than
-    `share` of its limit: S moves the same way, more slowly, and the swing's energy
-    still falls (dE/dt keeps its sign when V is scaled by a positive factor)."""
-    qd_set = np.asarray(qd_set, float)
-    ratio = float(np.max(np.abs(qd_set) / (share * np.asarray(limit, float))))
-    return qd_set / ratio if ratio > 1.0 else qd_set
 
 
 class SwingDamper:
     """The Cartesian velocity set-point V of S that damps the swing (see module)."""
 
-    def __init__(self, l_h: float, g: float = 9.81):
+    def __init__(self, l_h: float, g: float, joint_speed_limit: float):
+        """`joint_speed_limit`: the smallest speed limit of the arm's joints (rad/s)."""
         self.l_h = float(l_h)
         self.g = float(g)
         omega = math.sqrt(self.g / self.l_h)
         self.rate = 0.5 * omega
         self.home_time = 2.0 * math.pi / omega
         self.max_speed = 0.5 * math.sqrt(self.g * self.l_h)
+        if joint_speed_limit <= 0.0:
+            raise ValueError("the joints' speed limit must be > 0")
+        #: d of (JᵀJ + d²I)⁻¹Jᵀ (m): its gain is at most 1/(2d) at any pose, so |V| ≤
+        #: max_speed asks at most SPEED_SHARE of the limit of any joint (0.05 m here).
+        self.jacobian_damping = self.max_speed / (2.0 * SPEED_SHARE * joint_speed_limit)
 
     def setpoint(self, h, s, s_home) -> np.ndarray:
         """V (m/s) for the oscillation centre `h`, suspension point `s` and home `s_home`."""
@@ -60,6 +62,14 @@ class SwingDamper:
         v[:2] += self.rate * (h - s)[:2]
         speed = np.linalg.norm(v)
         return v * (self.max_speed / speed) if speed > self.max_speed else v
+
+    def joint_setpoint(self, jacobian, v) -> np.ndarray:
+        """Joint speeds of the arm for V through J = ∂S/∂q_arm, damped least squares:
+        within SPEED_SHARE of the limits at any pose, and varying smoothly near a
+        singular one. S moves with J J⁺ V, never against V (J J⁺ is positive
+        semi-definite), with at least 93 % of V along each of J's directions where J
+        is as well conditioned as on the planned manoeuvres (σ ≥ 0.19 m)."""
+        return damped_inverse(jacobian, self.jacobian_damping) @ np.asarray(v, float)
 
     def energy(self, h, v_h, s, v_s) -> float:
         """Swing energy relative to S (m²/s²): zero hanging at rest, 2 g l_H upright."""

@@ -16,7 +16,7 @@ Faults (core/safety.ManeuverSupervisor, judged on measurement stamps):
   the arm to rest;
 - once the arm is at rest and no emergency stop or drive fault is active, "damping"
   (core/damping.SwingDamper: S moved against the swing, from g, l_H and the measured
-  state, its joint set-points kept within 60 % of the joints' speed limits) takes the
+  state, its joint set-points within 60 % of the joints' speed limits at any pose) takes the
   swing's energy out, "settling" runs the §5.2 law on the hanging rest
   until H is back at rest, and the controller is idle ("idle_down"), ready for a plan;
 - joint states stamped more than `stale_after` after the previous ones (the derivator
@@ -44,7 +44,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 from twokpi_interfaces.msg import PendulumState, ReferenceTrajectory
 
-from twokpi.core.damping import SwingDamper, within_speed_limits
+from twokpi.core.damping import SwingDamper
 from twokpi.core.high_level_loop import PendulumLoop
 from twokpi.core.kinematics import jacobian_s
 from twokpi.core.model import load_robot_model
@@ -91,12 +91,13 @@ class PendulumControllerNode(Node):
             raise ConfigError(f"parameter 'law' of node '{self.get_name()}': {err}") from None
         self.law_name = p["law"]
         self.law_fault = ""  # why the law failed, if it did (it is not run again)
-        self.damper = SwingDamper(self.model.l_h, self.model.g)
         self.track = ReferenceTrack(self.model)
         self.rest = self.track.rest.sample(0.0)
         self.names = list(self.model.joint_names)
         self.actuated = list(self.model.actuated_names)
         self.n_arm = len(self.actuated)
+        self.damper = SwingDamper(self.model.l_h, self.model.g,
+                                  float(min(self.model.velocity_limit[: self.n_arm])))
         self.guard_states = InputGuard(
             self, "/joint_states", lambda m, now: check_joint_state(m, self.names, now))
         self.guard_reference = InputGuard(
@@ -163,7 +164,8 @@ class PendulumControllerNode(Node):
         if stamp_ns % self.control_ns:
             return
         h, v_h, s = (diag.h, diag.v_h, diag.s) if diag else self.loop.measure(q, qd)
-        v_s = jacobian_s(self.model, q[: self.n_arm]) @ qd[: self.n_arm]
+        jacobian = jacobian_s(self.model, q[: self.n_arm])
+        v_s = jacobian @ qd[: self.n_arm]
         changed = self.supervisor.step(
             t=stamp_ns / NS, emergency_stop=self.emergency_stop, drive_fault=self.drive_fault,
             angle_error=diag.angle_error if diag else 0.0,
@@ -188,9 +190,8 @@ class PendulumControllerNode(Node):
             v_set = (np.zeros(3) if mode == ABORTED
                      else self.damper.setpoint(h, s, self.rest.s))
             diag = self._measured(mode, h, v_h, s, v_set)
-        qd_set = self.loop.joint_setpoint(q, v_set, ref)
-        if mode == DAMPING:
-            qd_set = within_speed_limits(qd_set, self.model.velocity_limit[: self.n_arm])
+        qd_set = (self.damper.joint_setpoint(jacobian, v_set) if mode == DAMPING
+                  else self.loop.joint_setpoint(q, v_set, ref))
         self.steps += 1
         self._set_mode(diag.mode if mode == "normal" else mode)
         self.pub_setpoint.publish(self.out_setpoint.write(stamp_ns, velocity=qd_set))
