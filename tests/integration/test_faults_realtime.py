@@ -50,6 +50,10 @@ GRAPH = Path(sys.executable).parent / "twokpi-graph"
 EXECUTABLES = {"joint_controller": "twokpi-joint-controller",
                "pendulum_controller": "twokpi-pendulum-controller",
                "derivator": "twokpi-derivator", "planner": "twokpi-planner"}
+#: What each node under fault sends the chain (it alone: its silence is the fault).
+OUTPUTS = {"joint_controller": "/joint_efforts",
+           "pendulum_controller": "/joint_velocity_setpoint",
+           "derivator": "/joint_states", "planner": "/reference"}
 #: The held arm's limits in the window. Speed: the README's 1 rad/s (0.49 rad/s at most
 #: measured, the pendulum's pull on the held arm: docs/faults.md). Travel: the arm is
 #: stopped within 48 ms of the fault and then held, which allows a few hundredths of a
@@ -72,6 +76,11 @@ def _latency_ms(report: tuple[int, int]) -> float:
 
 def _child_pid(graph: subprocess.Popen, node: str) -> int:
     return child_pid(graph.pid, EXECUTABLES[node])
+
+
+def _state(pid: int) -> str:
+    """The process's state letter (T: stopped), from /proc/<pid>/stat."""
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
 
 
 class Scenario(Run):
@@ -141,8 +150,16 @@ class Scenario(Run):
 
     def fault(self, sig: int) -> dict:
         pid = _child_pid(self.graph, self.node)
+        # A fault of this process silences the chain only if no other node (one an
+        # earlier run left on the domain) sends the same output.
+        senders = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in
+                   self.probe.get_publishers_info_by_topic(OUTPUTS[self.node])]
+        assert senders == [f"/{self.node}"], f"{OUTPUTS[self.node]} sent by {senders}"
         last_cmd = self._newest_effort()
         os.kill(pid, sig)
+        if sig == signal.SIGSTOP:
+            self.spin_until(lambda: _state(pid) == "T", timeout=5.0,
+                            what=f"{self.node} (pid {pid}) stopped by SIGSTOP")
         # Both are before the true fault (the probe's /clock may trail the simulator);
         # the node's last output, known after the window, is a closer bound
         t = max(self.probe.now_ns, last_cmd)
