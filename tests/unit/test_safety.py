@@ -261,10 +261,10 @@ def test_rest_law_loses_a_large_swing_that_the_damper_brings_back_to_rest(model)
 
 def test_damping_set_points_stay_within_the_joints_speed_limits_at_any_pose(model):
     """The damper's joint speeds for its Cartesian set-point at the poses it meets, S
-    swept over its reach around home and the pendulum in every direction, and at singular
-    poses (elbow stretched or folded): within SPEED_SHARE of each joint's limit, where
-    the manoeuvres' lightly damped inverse asks for more; and J J⁺ never turns S against
-    V."""
+    swept over its reach around home and the pendulum in every direction, and at the
+    elbow's stops (stretched: singular, σ_min = 0; folded: σ_min 0.05 to 0.08 m): within
+    SPEED_SHARE of each joint's limit, where the manoeuvres' lightly damped inverse asks
+    for more; and J J⁺ never turns S against V."""
     from twokpi.core.damping import SPEED_SHARE
     from twokpi.core.kinematics import jacobian_s
     from twokpi.core.velocity_map import joint_velocity_setpoint
