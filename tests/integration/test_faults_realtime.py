@@ -34,7 +34,7 @@ import pytest
 import rclpy
 from capabilities import fifo_refused
 from faultrun import Run
-from procs import child_pid
+from procs import child_pid, process_state
 from twokpi.core.model import load_robot_model
 from twokpi.nodes.convert import NS, stamp_to_ns
 
@@ -76,11 +76,6 @@ def _latency_ms(report: tuple[int, int]) -> float:
 
 def _child_pid(graph: subprocess.Popen, node: str) -> int:
     return child_pid(graph.pid, EXECUTABLES[node])
-
-
-def _state(pid: int) -> str:
-    """The process's state letter (T: stopped), from /proc/<pid>/stat."""
-    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
 
 
 class Scenario(Run):
@@ -158,7 +153,7 @@ class Scenario(Run):
         last_cmd = self._newest_effort()
         os.kill(pid, sig)
         if sig == signal.SIGSTOP:
-            self.spin_until(lambda: _state(pid) == "T", timeout=5.0,
+            self.spin_until(lambda: process_state(pid) == "T", timeout=5.0,
                             what=f"{self.node} (pid {pid}) stopped by SIGSTOP")
         # Both are before the true fault (the probe's /clock may trail the simulator);
         # the node's last output, known after the window, is a closer bound

@@ -1,4 +1,5 @@
-"""The node processes a graph script (twokpi-graph, twokpi-demo) started, by name."""
+"""The node processes a graph script (twokpi-graph, twokpi-demo) started, by name, and
+a process's scheduling state."""
 
 from __future__ import annotations
 
@@ -16,3 +17,8 @@ def child_pid(parent_pid: int, executable: str) -> int:
         if any(arg.endswith(executable.encode()) for arg in cmdline):
             return int(pid)
     raise LookupError(f"no process of {executable} under {parent_pid}")
+
+
+def process_state(pid: int) -> str:
+    """The state letter of process `pid` (T: stopped, Z: zombie), from /proc/<pid>/stat."""
+    return Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]

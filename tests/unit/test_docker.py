@@ -32,6 +32,7 @@ from pathlib import Path, PurePosixPath
 
 import pytest
 import yaml
+from procs import process_state
 from twokpi_bringup import params_file
 from twokpi_bringup.graph import NODES, REALTIME_CHAIN, REALTIME_PRIORITY, RECORDER, Graph
 
@@ -493,10 +494,6 @@ def _healthcheck(prefix: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=30)
 
 
-def _state(pid: int) -> str:
-    return Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
-
-
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_healthcheck_sees_a_live_node_and_not_a_dead_one():
     name = f"twokpi-hc-selftest-{uuid.uuid4().hex[:8]}"
@@ -507,9 +504,9 @@ def test_healthcheck_sees_a_live_node_and_not_a_dead_one():
         assert run.returncode == 0 and name in run.stdout, run.stdout
         proc.send_signal(signal.SIGKILL)  # not reaped yet: a zombie, which is not alive
         deadline = time.monotonic() + 5
-        while _state(proc.pid) != "Z" and time.monotonic() < deadline:
+        while process_state(proc.pid) != "Z" and time.monotonic() < deadline:
             time.sleep(0.01)
-        assert _state(proc.pid) == "Z"
+        assert process_state(proc.pid) == "Z"
         run = _healthcheck(name)
         assert run.returncode == 1, run.stdout
     finally:
