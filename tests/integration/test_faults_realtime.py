@@ -100,7 +100,11 @@ class Scenario(Run):
     def swing_up(self) -> dict:
         """Swing up (the pendulum hangs at rest); the outcome, the pendulum left upright."""
         out = self.swing_up_succeeds()
-        assert out["success"], f"swing-up failed: {self._why(out.get('message') or out)}"
+        # (the robust velocity loop's mass estimate: identified before the swing, at rest)
+        theta = {k: v for k, v in self.probe.latest("joint_controller").items()
+                 if k.startswith("mass_estimate")}
+        assert out["success"], f"swing-up failed: {self._why(out.get('message') or out)}; " \
+                               f"joint controller {theta}"
         self._until(lambda: self.probe.mode in ("idle_up", "idle_down"),
                     "idle after the swing-up")
         assert self.probe.mode == "idle_up", f"fell after the swing-up: {self._why('')}"

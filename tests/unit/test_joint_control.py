@@ -224,6 +224,17 @@ def test_robust_loop_identifies_the_masses_from_the_holding_torque(model, dynami
     np.testing.assert_allclose(tau, y @ truth, atol=0.02)
 
 
+def test_robust_loop_reports_its_estimate_and_the_weight_of_its_data(model, dynamics):
+    # what the joint controller's /diagnostics shows (mass_estimate, mass_estimate_weight)
+    ctrl = _robust(model, dynamics)
+    assert ctrl.diagnostics() == {"mass_estimate": [0.0, 0.0, 0.0], "mass_estimate_weight": 0.0}
+    _hold(ctrl, dynamics, _motion(model).q, np.array([0.0, 0.3, -0.2]), 40, _motion(model))
+    shown = ctrl.diagnostics()
+    np.testing.assert_allclose(shown["mass_estimate"], ctrl.theta, atol=1e-4)
+    # 31 periods used (the first 0.1 s not): w = 1 − (1 − 0.012/3)^31
+    assert shown["mass_estimate_weight"] == round(1 - (1 - 0.004) ** 31, 4)
+
+
 def test_robust_loop_learns_only_under_a_hanging_rest(model, dynamics):
     ctrl = _robust(model, dynamics)
     truth = np.array([0.0, 0.3, -0.2])

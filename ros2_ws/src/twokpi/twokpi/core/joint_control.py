@@ -156,6 +156,12 @@ class RobustVelocityController(JointVelocityController):
         self.previous = None  # (q, q̇, τ) of the last instant, if its period can be used
         self.rest_periods = 0  # usable periods in a row so far
 
+    def diagnostics(self) -> dict:
+        """What the joint controller's /diagnostics shows of the loop: θ̂ (relative mass
+        error per link, dynamics.links) and the weight of the data behind it (0 to 1)."""
+        return {"mass_estimate": np.round(self.theta, 4).tolist(),
+                "mass_estimate_weight": round(self.weight, 4)}
+
     def identify(self, y_g, d) -> None:
         """One holding-torque observation: d ≈ Y_g θ (arm joints)."""
         y_g = np.asarray(y_g, float)

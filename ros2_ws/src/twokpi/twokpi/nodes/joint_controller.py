@@ -165,7 +165,8 @@ class JointControllerNode(Node):
             "emergency_stop": self.instants.emergency_stop,
             "drive_fault": self.instants.drive_fault,
             "late_answers": self.instants.late_answers, "commands": self.commands,
-            "rejected": sum(g.rejected_total for g in guards)}, guards,
+            "rejected": sum(g.rejected_total for g in guards),
+            **getattr(self.law, "diagnostics", dict)()}, guards,
             tuple(i.senders for i in raw))
         self.stop_reason = ""
         if p["mode"] == "lockstep":
