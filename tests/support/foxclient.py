@@ -42,10 +42,13 @@ class FoxClient:
         deadline = time.monotonic() + timeout
         while True:
             try:
-                # No proxy, no compression: a plain local connection, as Foxglove's.
+                # No proxy, no compression: a plain local connection, as Foxglove's. No
+                # flow control (max_queue): this client reads only in `pump`, and a
+                # connection whose queue had filled meanwhile stopped reading, so that
+                # it missed the server's closing frame and waited out its 10 s timeout.
                 self.ws: ClientConnection = connect(
                     url, subprotocols=[subprotocol], proxy=None, compression=None,
-                    open_timeout=5, max_size=None)
+                    open_timeout=5, max_size=None, max_queue=None)
                 break
             except (ConnectionRefusedError, OSError):
                 # The server is started by another process: retry until it listens.
