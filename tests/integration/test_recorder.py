@@ -17,7 +17,9 @@ from std_msgs.msg import String
 from twokpi.bag.reader import count_messages, iter_messages, read_topics
 from twokpi.nodes.recorder import Recorder
 
-pytestmark = pytest.mark.ros
+# A domain of each test's own: these tests count the subscribers of the topics they
+# publish, which an endpoint on the run's domain from an earlier test would add to.
+pytestmark = [pytest.mark.ros, pytest.mark.usefixtures("own_domain")]
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 URDF = "<robot name='twokpi'/>"
@@ -50,7 +52,9 @@ def test_records_every_published_message(executor, tmp_path):
                                discovery_period=0.05))
     assert ex.spin_until(lambda: joints.get_subscription_count() == 1
                          and recorder.counts.get("/robot_description") == 1), (
-        joints.get_subscription_count(), talker.get_subscriptions_info_by_topic("/joint_states"),
+        joints.get_subscription_count(),
+        [f"{i.node_namespace}{i.node_name}" for i in
+         talker.get_subscriptions_info_by_topic("/joint_states")],
         recorder.counts)
 
     _publish_in_batches(ex, recorder, joints, "/joint_states", 300)
