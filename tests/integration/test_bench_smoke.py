@@ -155,7 +155,6 @@ def test_realtime(tmp_path, ros_env):
                                    "missed_fraction", "latency_p99"}
 
 
-# -- the harness and plant options the benchmarks rely on ---------------------------------
 def test_view(tmp_path, ros_env):
     r = run_bench("view", tmp_path, ros_env, timeout=400.0)
     assert set(r) == {"no view", "view, no client", "view and clients"}
@@ -165,6 +164,7 @@ def test_view(tmp_path, ros_env):
         assert isinstance(case["drive_fault"], str)
 
 
+# -- the harness and plant options the benchmarks rely on ---------------------------------
 def test_harness_command_latency_delays_each_torque_by_its_latency():
     import numpy as np
     from twokpi.core.planner.maneuvers import plan
