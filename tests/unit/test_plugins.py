@@ -96,3 +96,21 @@ def test_run_law_tells_a_failure_from_an_output():
     assert why == "" and out[1] == "diag"
     out, why = plugins.run_law(lambda: "not numbers")
     assert out is None and why.startswith("raised ValueError")
+
+
+def test_law_diagnostics_are_optional_and_a_failing_report_is_one_line():
+    class Quiet:
+        pass
+
+    class Reporting:
+        def diagnostics(self):
+            return {"mass_estimate": [0.0, 0.1, -0.2]}
+
+    class Broken:
+        def diagnostics(self):
+            raise RuntimeError("no figures\nhere")
+
+    assert plugins.law_diagnostics(Quiet()) == {}
+    assert plugins.law_diagnostics(Reporting()) == {"mass_estimate": [0.0, 0.1, -0.2]}
+    assert plugins.law_diagnostics(Broken()) == {
+        "diagnostics_error": "raised RuntimeError: no figures here"}

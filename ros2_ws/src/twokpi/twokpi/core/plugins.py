@@ -112,6 +112,19 @@ def run_law(call: Callable[[], Any], output: Callable[[Any], Any] = lambda r: r
     return result, ""
 
 
+def law_diagnostics(law) -> dict:
+    """The figures a law reports for /diagnostics: its optional `diagnostics()`, {} for a
+    law without one. A call that raises gives {"diagnostics_error": why}: a figure that
+    cannot be had never stops the controller that reports it."""
+    report = getattr(law, "diagnostics", None)
+    if report is None:
+        return {}
+    try:
+        return dict(report())
+    except Exception as exc:  # noqa: BLE001 (the user's method, reported in one line)
+        return {"diagnostics_error": f"raised {_one_line(exc)}"}
+
+
 def _one_line(exc: BaseException) -> str:
     text = " ".join(str(exc).split())
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__

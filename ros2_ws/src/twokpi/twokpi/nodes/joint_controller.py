@@ -63,7 +63,7 @@ from twokpi.core.joint_control import (
     velocity_gains,
 )
 from twokpi.core.model import load_robot_model
-from twokpi.core.plugins import LawError, run_law
+from twokpi.core.plugins import LawError, law_diagnostics, run_law
 from twokpi.core.reference_track import ReferenceTrack
 from twokpi.core.safety import ABORTED, DAMPING, CountFallback, SafeStop, held_arm_torque
 from twokpi.nodes.convert import NS, seconds_to_ns, stamp_to_ns
@@ -166,7 +166,7 @@ class JointControllerNode(Node):
             "drive_fault": self.instants.drive_fault,
             "late_answers": self.instants.late_answers, "commands": self.commands,
             "rejected": sum(g.rejected_total for g in guards),
-            **getattr(self.law, "diagnostics", dict)()}, guards,
+            **law_diagnostics(self.law)}, guards,
             tuple(i.senders for i in raw))
         self.stop_reason = ""
         if p["mode"] == "lockstep":
