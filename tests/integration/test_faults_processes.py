@@ -7,7 +7,7 @@
 3. the emergency stop is called while the pendulum is held upright, plans are refused,
    /reset brings the graph back to idle and a plan is accepted again.
 
-One graph run serves every test of this module (about a minute). What is judged comes
+One graph run serves every test of this module (about 25 s). What is judged comes
 from a probe (tests/support/faultprobe.py): true arm speeds (/ground_truth/joint_states),
 the joint controller's torques, the pendulum controller's mode, /diagnostics.
 """
@@ -83,9 +83,19 @@ def _graph_run(graph: Graph, *steps) -> Run:
     return r
 
 
+#: The lockstep waits of this graph, shorter than the YAML's (answer_timeout 2 s, the
+#: simulator's lockstep_timeout 5 s, which must exceed it by a quarter, the joint
+#: controller's timer period): the rogue's refused commands make the simulator wait out
+#: its lockstep_timeout twice, the killed derivator makes the joint controller wait out
+#: its answer_timeout once; what is judged does not depend on how long they are.
+TIMEOUTS = {"joint_controller": ["-p", "answer_timeout:=1.0"],
+            "sim": ["-p", "lockstep_timeout:=2.0"]}
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    r = _graph_run(Graph(mode="lockstep", log_dir=tmp_path_factory.mktemp("fault_logs")),
+    r = _graph_run(Graph(mode="lockstep", log_dir=tmp_path_factory.mktemp("fault_logs"),
+                         overrides=TIMEOUTS),
                    _intrude, _kill_derivator, _restart_derivator, _emergency_stop)
     yield r
     r.context.try_shutdown()
@@ -137,7 +147,11 @@ def _intrude(r: Run) -> None:
                  timeout=20.0, what="the rogue gone")
     r.intrusion_statuses = r.probe.statuses[first:]
     r.t_rogue_gone = r.probe.now_ns
-    r.spin_until(lambda: r.intruded.done, timeout=30.0, what="the intruded hold's end")
+    # The hold is over once aborted (nothing waits for its planned end); the drive releases
+    # only on fresh commands, so /reset once the simulator takes them again.
+    r.spin_until(lambda: r.intruded.aborted, timeout=30.0, what="the intruded hold aborted")
+    r.spin_until(lambda: int(r.probe.latest("sim").get("drive_last_command_ns", -1))
+                 > r.t_rogue_gone, timeout=30.0, what="the commands taken again")
     r.reset_after_intrusion = r.call("/reset")
     r.t_intrusion_reset = r.probe.now_ns
     r.spin_until(lambda: r.probe.mode == "idle_down"
@@ -158,7 +172,7 @@ def _kill_derivator(r: Run) -> None:
     r.spin_until(lambda: r.probe.now_ns >= killed_at + int(1.5 * NS), what="after the kill")
     r.t_kill = r.probe.last_joint_state_ns  # the last measurement the derivator gave
     assert start < r.t_kill < start + int((HOLD - 2.0) * NS), "the kill missed the hold"
-    r.spin_until(lambda: r.hold.done, timeout=30.0, what="the hold's end")
+    r.spin_until(lambda: r.hold.aborted, timeout=30.0, what="the hold aborted")
     r.dead_after_kill = r.graph.dead()
     r.refused_while_dead = r.swing("swing_down").response
 
@@ -189,7 +203,7 @@ def _emergency_stop(r: Run) -> None:
                     if "emergency stop" in s.message)
     assert start < r.t_stop < start + int((HOLD - 2.0) * NS), "the stop missed the hold"
     r.spin_until(lambda: r.probe.now_ns >= r.t_stop + int(1.5 * NS), what="after the stop")
-    r.spin_until(lambda: r.held.done, timeout=30.0, what="the hold's end")
+    r.spin_until(lambda: r.held.aborted, timeout=30.0, what="the hold aborted")
     r.refused_while_stopped = r.swing("swing_down").response
     r.released = r.call("/reset")
     r.t_reset = r.probe.now_ns

@@ -118,6 +118,28 @@ def test_lockstep_waits_for_a_publishing_input_then_answers_after_the_timeout():
     assert len(c.on_joint_state(2 * PERIOD, _state(), 3.2)) == 1
 
 
+def test_lockstep_measures_the_arm_from_the_encoders_at_once_once_joint_states_are_silent():
+    c = _instants(realtime=False, answer_timeout=2.0)
+    _follow(c, 0, wall=0.0)  # then the derivator dies
+    assert c.on_encoders(PERIOD, COUNTS, 1.0) == []  # its joint state may be on its way
+    (a,) = c.on_timer(3.1)
+    assert a.stamp_ns == PERIOD and a.late
+    # silent for answer_timeout: the next instants are answered from the counts at once,
+    # before the joint states are stale in sim time (12 and 24 ms old < STALE)
+    for k in (2, 3):
+        (a,) = c.on_encoders(k * PERIOD, COUNTS, 3.2)
+        assert a.stamp_ns == k * PERIOD and not a.late and a.stop is None
+        np.testing.assert_allclose(a.q, (np.asarray(COUNTS) + 0.5) * RES)
+    assert c.late_answers == 1
+    # back (a derivator started again): its first joint state comes after the encoders
+    # of its instant, answered without it; from the next instant on they are waited for
+    assert len(c.on_encoders(4 * PERIOD, COUNTS, 3.3)) == 1
+    assert c.on_joint_state(4 * PERIOD, _state(), 3.3) == []
+    assert c.on_encoders(5 * PERIOD, COUNTS, 3.4) == []
+    (a,) = c.on_joint_state(5 * PERIOD, _state(), 3.4)
+    np.testing.assert_array_equal(a.q, _state()[0])
+
+
 @pytest.mark.parametrize("halt", ["emergency_stop", "drive_fault"])
 def test_an_emergency_stop_or_a_drive_fault_stops_the_arm_until_cleared(halt):
     c = _instants(realtime=True)

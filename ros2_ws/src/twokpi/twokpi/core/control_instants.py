@@ -78,6 +78,11 @@ class ControlInstants:
         self.drive_fault = False
         self.law_fault = ""  # why the velocity loop cannot be trusted any more
         self.late_answers = 0
+        #: Lockstep: an instant waited answer_timeout for its joint state in vain, and none
+        #: has come since. The next instants are measured from the encoders at once:
+        #: waiting would give each the same answer an answer_timeout later, until the
+        #: joint states are stale in sim time (a dead derivator: seconds per instant).
+        self.joint_states_silent = False
         #: Whether a set-point publisher is matched (the node's subscription knows).
         self.setpoints_matched: Callable[[], bool] = lambda: False
 
@@ -96,13 +101,15 @@ class ControlInstants:
             return answers
         watch = self.joint_states_watch
         if watch.seen and watch.stale(stamp_ns) and (
-                self.realtime or not self._alive(self.last_state_wall, wall)):
+                self.realtime or not self._alive(self.last_state_wall, wall)) \
+                or self.joint_states_silent:
             answers.append(self._answer(stamp_ns, *self.fallback.state()))
         else:
             self.pending = (stamp_ns, wall)
         return answers
 
     def on_joint_state(self, stamp_ns: int, state, wall: float) -> list[Answer]:
+        self.joint_states_silent = False
         self.joint_states_watch.feed(stamp_ns)
         self.last_state_wall = wall
         if stamp_ns % self.control_ns or stamp_ns <= self.last_command_ns:
@@ -153,7 +160,9 @@ class ControlInstants:
     # -- answers ----------------------------------------------------------------------
     def _at_deadline(self, stamp_ns: int) -> list[Answer]:
         self.late_answers += 1
-        q, qd = self.states.get(stamp_ns) or self.fallback.state()
+        state = self.states.get(stamp_ns)
+        self.joint_states_silent = not self.realtime and state is None
+        q, qd = state or self.fallback.state()
         return [self._answer(stamp_ns, q, qd, late=True)]
 
     def stop_reason(self, stamp_ns: int) -> tuple[str, str] | None:
