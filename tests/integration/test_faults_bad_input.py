@@ -202,12 +202,14 @@ def test_joint_controller_fallback_never_uses_bad_encoders(rig):
     rig.send("/joint_states", _js(t))
     rig.output_at("/joint_efforts", t)
     assert not jc.instants.stop.engaged
-    while not jc.instants.stop.engaged:  # no joint states any more: answered late, then stopped
+    # No joint states any more: the first instant waits answer_timeout for its own, the
+    # next are answered at once from the counts, until the arm is stopped (stale).
+    while not jc.instants.stop.engaged:
         rig.output_at("/joint_efforts", t)
         t += PERIOD
         rig.clock(jc, t)
         rig.send("/encoders", _encoders(t, COUNTS))
-    assert "joint states stale" in jc.stop_reason and jc.instants.late_answers >= 3
+    assert "joint states stale" in jc.stop_reason and jc.instants.late_answers == 1
     held = rig.output_at("/joint_efforts", t).effort
     cases = _bad_encoders(0)
     # The instant of `held` is answered already: the table's run starts at the next one.
