@@ -173,6 +173,8 @@ def _kill_derivator(r: Run) -> None:
     r.t_kill = r.probe.last_joint_state_ns  # the last measurement the derivator gave
     assert start < r.t_kill < start + int((HOLD - 2.0) * NS), "the kill missed the hold"
     r.spin_until(lambda: r.hold.aborted, timeout=30.0, what="the hold aborted")
+    # the derivator stays dead for the held arm's judged time at least
+    r.spin_until(lambda: r.probe.now_ns >= r.t_kill + HELD_NS, what="the held time")
     r.dead_after_kill = r.graph.dead()
     r.refused_while_dead = r.swing("swing_down").response
 
@@ -202,7 +204,8 @@ def _emergency_stop(r: Run) -> None:
                     for s in r.probe.errors_of("joint_controller")
                     if "emergency stop" in s.message)
     assert start < r.t_stop < start + int((HOLD - 2.0) * NS), "the stop missed the hold"
-    r.spin_until(lambda: r.probe.now_ns >= r.t_stop + int(1.5 * NS), what="after the stop")
+    # no /reset before the held arm's judged time is over
+    r.spin_until(lambda: r.probe.now_ns >= r.t_stop + HELD_NS, what="the held time")
     r.spin_until(lambda: r.held.aborted, timeout=30.0, what="the hold aborted")
     r.refused_while_stopped = r.swing("swing_down").response
     r.released = r.call("/reset")
