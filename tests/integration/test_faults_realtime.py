@@ -124,8 +124,13 @@ class Scenario(Run):
     def _why(self, what) -> str:
         """`what`, and the drive trips so far: a trip the test did not make is the cause
         to look for (the live chain missing its deadlines)."""
+        # (and the samples each chain node refused while the graph had not named their
+        # publisher: a silence of the chain that no fault explains shows there)
+        unconfirmed = {n: {k: v for k, v in self.probe.latest(n).items()
+                           if k.startswith("unconfirmed") and v != "0"}
+                       for n in ("sim", "derivator", "pendulum_controller", "joint_controller")}
         return f"{what}; drive trips at {self.drive_trips()} ns, faults made at " \
-               f"{[f['t'] for f in self.faults.values()]} ns"
+               f"{[f['t'] for f in self.faults.values()]} ns; unconfirmed {unconfirmed}"
 
     def back_to_idle(self, since: int) -> None:
         """The pendulum damped back to idle_down after the fault at `since`."""

@@ -21,7 +21,9 @@ on top of it, bad input messages rejected by the node's InputGuards within the l
 REJECTION_WINDOW raise the level to at least WARN and are counted per topic and
 reason in the key-values ("rejected <topic> <code>"), beside the messages taken
 ("accepted <topic>"). A foreign publisher on a periodic input raises it to ERROR, at
-once, naming the intruder ("foreign <topic>": node and GID) while it is there.
+once, naming the intruder ("foreign <topic>": node and GID) while it is there; the
+samples of a periodic input refused while the graph had not named its publisher yet are
+counted too ("unconfirmed <topic>", nodes/senders.py).
 """
 
 from __future__ import annotations
@@ -158,6 +160,7 @@ class Health:
         values = {"inputs_connected": self._connected,
                   **{f"subscribers {t}": n for t, n in self._matched.items()}, **self.values(),
                   **{f"accepted {g.topic}": g.accepted for g in self.guards},
+                  **{f"unconfirmed {c.topic}": c.unconfirmed for c in self.senders},
                   **{f"rejected {k}": n for k, n in rejection_counts(*self.guards).items()},
                   **{f"foreign {c.topic}": ", ".join(map(str, c.verdict.intruders))
                      for c in self.foreign()}}

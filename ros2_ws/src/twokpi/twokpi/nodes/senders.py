@@ -35,6 +35,9 @@ class SenderCheck:
         self.on_change: Callable[[SenderCheck], None] = lambda check: None
         self._matched = -1  # the matched count the verdict was made with
         self._samples = 0
+        #: Samples refused while the graph had not named every publisher (not rejections:
+        #: nothing was wrong with them; on /diagnostics as "unconfirmed <topic>").
+        self.unconfirmed = 0
 
     def event_callbacks(self) -> SubscriptionEventCallbacks:
         """For the subscription this checks (create_subscription's event_callbacks)."""
@@ -49,6 +52,8 @@ class SenderCheck:
         if (self.sub.get_publisher_count() != self._matched or self.verdict.code == "unconfirmed"
                 or self._samples >= CENSUS_EVERY):
             self._census()
+        if self.verdict.code == "unconfirmed":
+            self.unconfirmed += 1
         return self.verdict
 
     def poll(self) -> Verdict:

@@ -110,9 +110,6 @@ class RawInput:
         self.msg_type = msg_type
         self.accept = accept
         self.senders = senders
-        #: Samples refused while the graph had not named every publisher yet (not counted
-        #: as rejected: nothing was wrong with them, it is the start of a run).
-        self.unconfirmed = 0
         self.sub = None
 
     def take(self, data: bytes, now_ns: int | None) -> tuple[int, Any] | None:
@@ -120,7 +117,6 @@ class RawInput:
         if self.senders is not None:
             verdict = self.senders.check()
             if verdict.code == "unconfirmed":
-                self.unconfirmed += 1
                 return None
             if verdict.code:
                 self.guard.reject(verdict.code, verdict.why)
