@@ -5,6 +5,9 @@ what a controller never reads), the newest /joint_states stamp, the joint contro
 torques (/joint_efforts), the
 pendulum controller's states and mode changes and every /diagnostics status, and calls
 the safety services. Figures are computed from what it recorded, not from the nodes.
+The three JointState streams are read as CDR bytes in place, as the nodes read them
+(nodes/streams.py; a message of another shape is deserialized): the probe keeps pace
+with a lockstep graph on less CPU, which the graph's own nodes then have.
 """
 
 from __future__ import annotations
@@ -15,16 +18,33 @@ from dataclasses import dataclass
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
+from twokpi.core.model import load_robot_model
 from twokpi.nodes.convert import NS, stamp_to_ns
 from twokpi.nodes.qos import EVENTS, STREAM
 from twokpi.nodes.senders import SenderCheck
+from twokpi.nodes.streams import joint_wire
 from twokpi_interfaces.msg import PendulumState
 
 N_ARM = 3
+MODEL = load_robot_model()
+
+
+def _reader(topic: str, fields: tuple[str, ...]):
+    """bytes -> (stamp, the arrays of `fields`) of a JointState of `topic`."""
+    wire = joint_wire(topic, MODEL)
+
+    def read(data: bytes):
+        got = wire.read(data)
+        if got is not None:
+            return got
+        msg = deserialize_message(data, JointState)
+        return stamp_to_ns(msg.header.stamp), tuple(np.asarray(getattr(msg, f)) for f in fields)
+    return read
 
 
 @dataclass
@@ -50,13 +70,17 @@ class FaultProbe(Node):
         self.modes: list[tuple[int, str]] = []            # (sim time heard, mode)
         self.statuses: list[Status] = []
         self.create_subscription(Clock, "/clock", self._on_clock, STREAM)
+        self._read_truth = _reader("/ground_truth/joint_states", ("position", "velocity"))
+        self._read_states = _reader("/joint_states", ("position", "velocity"))
+        self._read_effort = _reader("/joint_efforts", ("effort",))
         self.create_subscription(JointState, "/ground_truth/joint_states", self._on_truth,
-                                 STREAM)
+                                 STREAM, raw=True)
         self.effort_senders = SenderCheck(self, "/joint_efforts")
         self.effort_senders.attach(self.create_subscription(
-            JointState, "/joint_efforts", self._on_effort, STREAM,
+            JointState, "/joint_efforts", self._on_effort, STREAM, raw=True,
             event_callbacks=self.effort_senders.event_callbacks()))
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_state, STREAM,
+                                 raw=True)
         self.create_subscription(PendulumState, "/pendulum_state", self.states.append, STREAM)
         self.create_subscription(String, "/pendulum_controller/mode", self._on_mode, EVENTS)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics,
@@ -67,19 +91,20 @@ class FaultProbe(Node):
     def _on_clock(self, msg: Clock) -> None:
         self.now_ns = max(self.now_ns, stamp_to_ns(msg.clock))
 
-    def _on_truth(self, msg: JointState) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
-        self.truth.append((stamp, np.abs(msg.velocity[:N_ARM])))
-        self.positions.append((stamp, np.asarray(msg.position[:N_ARM])))
+    def _on_truth(self, data: bytes) -> None:
+        stamp, (q, qd) = self._read_truth(data)
+        self.truth.append((stamp, np.abs(qd[:N_ARM])))
+        self.positions.append((stamp, q[:N_ARM]))
 
-    def _on_joint_state(self, msg: JointState) -> None:
-        stamp = stamp_to_ns(msg.header.stamp)
+    def _on_joint_state(self, data: bytes) -> None:
+        stamp, _ = self._read_states(data)
         self.last_joint_state_ns = max(self.last_joint_state_ns, stamp)
         self.joint_state_stamps.append(stamp)
 
-    def _on_effort(self, msg: JointState) -> None:
+    def _on_effort(self, data: bytes) -> None:
         if not self.effort_senders.check().code:  # what the simulator applies
-            self.efforts.append((stamp_to_ns(msg.header.stamp), np.asarray(msg.effort)))
+            stamp, (effort,) = self._read_effort(data)
+            self.efforts.append((stamp, effort))
 
     def _on_mode(self, msg: String) -> None:
         self.modes.append((self.now_ns, msg.data))
