@@ -33,21 +33,20 @@ LOCKSTEP_HOLD = 3.0
 
 
 #: The echo node: /ping back on /pong, counts + 1.
+#: Spun as the node scripts are (runner.spin_node): SIGINT stops it between callbacks.
 ECHO = """
-import rclpy
-from rclpy.executors import ExternalShutdownException
+import sys
 from rclpy.node import Node
+from twokpi.nodes.runner import spin_node
 from twokpi_interfaces.msg import EncoderState
-rclpy.init()
-node = Node("echo")
-pong = node.create_publisher(EncoderState, "/pong", 10)
-node.create_subscription(EncoderState, "/ping",
-                         lambda m: pong.publish(EncoderState(count=[c + 1 for c in m.count])), 10)
-print("echo ready", flush=True)
-try:
-    rclpy.spin(node)
-except (KeyboardInterrupt, ExternalShutdownException):
-    pass
+def make(context):
+    node = Node("echo", context=context)
+    pong = node.create_publisher(EncoderState, "/pong", 10)
+    node.create_subscription(EncoderState, "/ping", lambda m: pong.publish(
+        EncoderState(count=[c + 1 for c in m.count])), 10)
+    print("echo ready", flush=True)
+    return node
+sys.exit(spin_node(make, ["echo"]))
 """
 
 

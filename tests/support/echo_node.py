@@ -1,16 +1,19 @@
-"""A child process for the cross-process test: echoes /ping (EncoderState) to /pong."""
+"""A child process for the cross-process test: echoes /ping (EncoderState) to /pong.
+
+Spun as every node script is (twokpi.nodes.runner.spin_node): SIGINT stops it between
+callbacks. (Under rclpy.spin, a SIGINT landing as the executor built its wait set ended
+it with an RCLError, exit 1, once in a fresh-clone run.)
+"""
 
 import sys
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from twokpi.nodes.runner import spin_node
 from twokpi_interfaces.msg import EncoderState
 
 
-def main() -> int:
-    rclpy.init()
-    node = Node("echo")
+def make_echo(context) -> Node:
+    node = Node("echo", context=context)
     pong = node.create_publisher(EncoderState, "/pong", 10)
 
     def echo(msg: EncoderState) -> None:
@@ -19,15 +22,8 @@ def main() -> int:
 
     node.create_subscription(EncoderState, "/ping", echo, 10)
     print("echo ready", flush=True)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return node
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(spin_node(make_echo, sys.argv))
