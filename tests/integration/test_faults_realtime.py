@@ -159,14 +159,15 @@ class Scenario(Run):
         senders = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in
                    self.probe.get_publishers_info_by_topic(OUTPUTS[self.node])]
         assert senders == [f"/{self.node}"], f"{OUTPUTS[self.node]} sent by {senders}"
-        last_cmd = self._newest_effort()
+        # Both read before the signal, so both are before the true fault (the probe's
+        # /clock trails the simulator; read after the wait below, it had caught up past
+        # the fault by 60 ms once, one core busy); the node's last output, known after
+        # the window, is a closer bound
+        t = max(self.probe.now_ns, self._newest_effort())
         os.kill(pid, sig)
         if sig == signal.SIGSTOP:
             self.spin_until(lambda: process_state(pid) == "T", timeout=5.0,
                             what=f"{self.node} (pid {pid}) stopped by SIGSTOP")
-        # Both are before the true fault (the probe's /clock may trail the simulator);
-        # the node's last output, known after the window, is a closer bound
-        t = max(self.probe.now_ns, last_cmd)
         out = {"t": t, "pid": pid}
         if sig == signal.SIGSTOP and self.node == "joint_controller":
             until = time.monotonic() + STOP_TIME
