@@ -226,7 +226,7 @@ def test_a_foreign_publisher_is_named_at_once_holds_the_arm_and_leaves_no_trace(
                      and _foreign_named(s, topic))
         reports[f"{node} {topic}"] = round((named.wall - run.rogue_matched[topic]) * 1e3, 1)
         assert named.level == 2 and "foreign publisher on" in named.message
-        int(named.values[f"unconfirmed {topic}"])  # counted apart from the rejections
+        assert named.values[f"unconfirmed {topic}"].isdigit()  # counted apart from rejections
     print(f"intruder named (ms after its publisher matched): {reports}; "
           f"rogue sent {run.rogue_sent} per command topic")
     # Nothing of the topics was taken while they were foreign: each consumer's count of

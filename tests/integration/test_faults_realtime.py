@@ -102,10 +102,10 @@ class Scenario(Run):
         out = self.swing_up_succeeds()
         # (the robust velocity loop's mass estimate, identified before the swing, at rest,
         # and whether the joint controller took the plan, whose torques it feeds forward)
-        theta = {k: v for k, v in self.probe.latest("joint_controller").items()
-                 if k.startswith(("mass_estimate", "accepted /reference", "rejected /reference"))}
+        figures = {k: v for k, v in self.probe.latest("joint_controller").items()
+                   if k.startswith(("mass_estimate", "accepted /reference", "rejected /reference"))}
         assert out["success"], f"swing-up failed: {self._why(out.get('message') or out)}; " \
-                               f"joint controller {theta}"
+                               f"joint controller {figures}"
         self._until(lambda: self.probe.mode in ("idle_up", "idle_down"),
                     "idle after the swing-up")
         assert self.probe.mode == "idle_up", f"fell after the swing-up: {self._why('')}"

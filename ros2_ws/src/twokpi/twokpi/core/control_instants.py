@@ -100,9 +100,9 @@ class ControlInstants:
         if stamp_ns % self.control_ns or stamp_ns <= self.last_command_ns:
             return answers
         watch = self.joint_states_watch
-        if watch.seen and watch.stale(stamp_ns) and (
-                self.realtime or not self._alive(self.last_state_wall, wall)) \
-                or self.joint_states_silent:
+        stale = watch.seen and watch.stale(stamp_ns) and (
+            self.realtime or not self._alive(self.last_state_wall, wall))
+        if stale or self.joint_states_silent:
             answers.append(self._answer(stamp_ns, *self.fallback.state()))
         else:
             self.pending = (stamp_ns, wall)
