@@ -225,14 +225,29 @@ def test_robust_loop_identifies_the_masses_from_the_holding_torque(model, dynami
 
 
 def test_robust_loop_reports_its_estimate_and_the_weight_of_its_data(model, dynamics):
-    # what the joint controller's /diagnostics shows (mass_estimate, mass_estimate_weight)
+    # what the joint controller's /diagnostics shows (mass_estimate and the weight and
+    # largest residuals of its data)
     ctrl = _robust(model, dynamics)
-    assert ctrl.diagnostics() == {"mass_estimate": [0.0, 0.0, 0.0], "mass_estimate_weight": 0.0}
-    _hold(ctrl, dynamics, _motion(model).q, np.array([0.0, 0.3, -0.2]), 40, _motion(model))
+    assert ctrl.diagnostics() == {"mass_estimate": [0.0, 0.0, 0.0], "mass_estimate_weight": 0.0,
+                                  "mass_estimate_residual_max": [0.0, 0.0, 0.0],
+                                  "mass_estimate_inertial_max": [0.0, 0.0, 0.0]}
+    motion, truth = _motion(model), np.array([0.0, 0.3, -0.2])
+    _hold(ctrl, dynamics, motion.q, truth, 40, motion)
     shown = ctrl.diagnostics()
     np.testing.assert_allclose(shown["mass_estimate"], ctrl.theta, atol=1e-4)
     # 31 periods used (the first 0.1 s not): w = 1 − (1 − 0.012/3)^31
     assert shown["mass_estimate_weight"] == round(1 - (1 - 0.004) ** 31, 4)
+    # Held still by the heavier robot's torque (θ̂ kept out of the command by a deadband
+    # it never leaves): every residual is the heavier links' gravity, nothing inertial.
+    ctrl = _robust(model, dynamics, deadband=10.0)
+    _hold(ctrl, dynamics, motion.q, truth, 40, motion)
+    shown = ctrl.diagnostics()
+    y_g = dynamics.mass_regressor(motion.q, np.zeros(5), np.zeros(5))[:3]
+    np.testing.assert_allclose(shown["mass_estimate_residual_max"], np.abs(y_g @ truth),
+                               atol=1e-3)
+    assert shown["mass_estimate_inertial_max"] == [0.0, 0.0, 0.0]
+    ctrl.reset()  # the figures are those of θ̂'s data: forgotten with it
+    assert ctrl.diagnostics()["mass_estimate_residual_max"] == [0.0, 0.0, 0.0]
 
 
 def test_robust_loop_learns_only_under_a_hanging_rest(model, dynamics):

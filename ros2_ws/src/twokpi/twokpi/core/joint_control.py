@@ -155,12 +155,20 @@ class RobustVelocityController(JointVelocityController):
         self.theta = np.zeros(n)
         self.previous = None  # (q, q̇, τ) of the last instant, if its period can be used
         self.rest_periods = 0  # usable periods in a row so far
+        # The largest |d| per joint behind θ̂, and the largest |M q̈| (its inertial
+        # part): one outlier and a steady bias read differently there.
+        self.residual_max = np.zeros(len(self.gains))
+        self.inertial_max = np.zeros(len(self.gains))
 
     def diagnostics(self) -> dict:
         """What the joint controller's /diagnostics shows of the loop: θ̂ (relative mass
-        error per link, dynamics.links) and the weight of the data behind it (0 to 1)."""
+        error per link, dynamics.links), the weight of the data behind it (0 to 1), and
+        the largest holding-torque residual |d| and inertial term |M q̈| per arm joint
+        among those data (N·m)."""
         return {"mass_estimate": np.round(self.theta, 4).tolist(),
-                "mass_estimate_weight": round(self.weight, 4)}
+                "mass_estimate_weight": round(self.weight, 4),
+                "mass_estimate_residual_max": np.round(self.residual_max, 3).tolist(),
+                "mass_estimate_inertial_max": np.round(self.inertial_max, 3).tolist()}
 
     def identify(self, y_g, d) -> None:
         """One holding-torque observation: d ≈ Y_g θ (arm joints)."""
@@ -183,10 +191,12 @@ class RobustVelocityController(JointVelocityController):
             return
         q_m, qd_m = 0.5 * (q + q0), 0.5 * (qd + qd0)
         qdd = (qd - qd0) / self.control_period
-        nominal = (self.dynamics.bias_torque(q_m, qd_m)
-                   + self.dynamics.mass_matrix(q_m) @ qdd)[:n]
+        inertial = (self.dynamics.mass_matrix(q_m) @ qdd)[:n]
+        d = tau0 - (self.dynamics.bias_torque(q_m, qd_m)[:n] + inertial)
         y_g = self.dynamics.mass_regressor(q_m, qd_m, np.zeros_like(qdd))[:n]
-        self.identify(y_g, tau0 - nominal)
+        self.identify(y_g, d)
+        self.residual_max = np.maximum(self.residual_max, np.abs(d))
+        self.inertial_max = np.maximum(self.inertial_max, np.abs(inertial))
 
     def torque(self, q_dot, q_dot_set, effort_ref, joints=None,
                motion: ReferenceSample | None = None) -> np.ndarray:
