@@ -79,15 +79,20 @@ def test_robust_loop_holds_up_hold_down_with_a_wrong_manipulator_mass(up_hold_do
     assert not paper["success"]
 
 
-@pytest.mark.parametrize("direction_deg, fall_time", [(225, 1.1), (270, 1.1), (315, 0.9)])
+@pytest.mark.parametrize("direction_deg, fall_time, latency", [
+    (225, 1.1, 0.008), (270, 1.1, 0.008), (315, 0.9, 0.008),
+    (270, 0.3, 0.008), (270, 0.3, 0.012), (270, 1.0, 0.012)])
 def test_a_pendulum_fallen_from_upright_is_damped_the_arm_within_its_speed_share(
-        direction_deg, fall_time):
+        direction_deg, fall_time, latency):
     """Falls whose damping drove the arm into a singular pose through the manoeuvres'
     inverse (d = 0.01 m): 18 to 31 rad/s asked, 14 to 18 rad/s reached with a cap at
-    9 rad/s, the set-points flipping every instant (docs/faults.md). With the damper's
-    own inverse, 8 ms command latency: peaks 6.2 to 7.2 rad/s (the bound, 60 % of the
-    15 rad/s limits, is 9), about 1° of swing left after 4 s."""
-    out = recover_from_fall(math.radians(direction_deg), fall_time, command_latency=0.008)
+    9 rad/s, the set-points flipping every instant (the first three), and falls whose
+    damping took the arm where the yaw or elbow joint moves a small inertia, where the
+    velocity loop's gains of the rest pose diverge: 21, 39 and 46 rad/s before those
+    gains were capped (docs/faults.md). With the damper's own inverse and the capped
+    gains: peaks 6.2 to 7.7 rad/s (the bound, 60 % of the 15 rad/s limits, is 9), about
+    1° of swing left after 4 s."""
+    out = recover_from_fall(math.radians(direction_deg), fall_time, command_latency=latency)
     assert (out.peak_setpoint <= SPEED_SHARE * MODEL.velocity_limit[:3] + 1e-9).all()
     # the loop's lag may carry the arm past its set-point: a tenth of the bound allowed
     assert (out.peak_speed < 1.1 * SPEED_SHARE * MODEL.velocity_limit[:3]).all(), out

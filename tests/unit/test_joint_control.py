@@ -5,13 +5,16 @@ import pytest
 from twokpi.core.derivator import Derivator
 from twokpi.core.joint_control import (
     LOOP_TAU,
+    MAX_PERIOD_GAIN,
     JointVelocityController,
+    capped_gains,
     held_reference_effort,
     hold_setpoint,
     velocity_gains,
 )
 from twokpi.core.kinematics import jacobian_s
 from twokpi.core.model import load_robot_model
+from twokpi.core.planner.maneuvers import plan
 from twokpi.core.reference import Reference
 from twokpi.core.velocity_map import joint_velocity_setpoint
 from twokpi.sim.nominal_dynamics import nominal_dynamics, nominal_inertia_diagonal
@@ -53,6 +56,37 @@ def test_torque_law_and_clipping():
     np.testing.assert_allclose(tau, [2.0, -1.0, 3.0])
     tau = ctrl.torque([0.0, 0.0, 0.0], [100.0, -100.0, 0.0], [0.0, 0.0, 30.0])
     np.testing.assert_allclose(tau, [30.0, -40.0, 25.0])
+
+
+def test_gains_are_capped_where_a_joint_moves_a_small_inertia(model, dynamics):
+    """With the arm straight up (θ2 1.6, θ3 −0.1 rad) the yaw joint moves a fourteenth of
+    its inertia at rest: the rest's K would correct 7 times its speed error in a 12 ms
+    period (divergent). Capped to MAX_PERIOD_GAIN there (the elbow's too); the shoulder,
+    moving the whole arm, keeps its K."""
+    gains, period = velocity_gains(nominal_inertia_diagonal(model)[:3]), 0.012
+    q = np.array([0.0, 1.6, -0.1, 0.0, 0.0])
+    m = dynamics.mass_matrix(q)
+    inertia = 1.0 / np.diag(np.linalg.inv(m))[:3]  # every other joint giving way
+    assert gains[0] * period / inertia[0] > 5.0
+    capped = capped_gains(gains, m, period)
+    np.testing.assert_allclose((capped * period / inertia)[[0, 2]], MAX_PERIOD_GAIN)
+    assert capped[1] == gains[1]
+    # a loop given the model uses them at the measured pose; without the pose, K as given
+    ctrl = JointVelocityController(gains, model.effort_limit, period, dynamics)
+    e = np.array([0.1, 0.1, 0.1])
+    np.testing.assert_allclose(ctrl.torque(np.zeros(3), e, np.zeros(3), (q, np.zeros(5))),
+                               capped * e)
+    np.testing.assert_allclose(ctrl.torque(np.zeros(3), e, np.zeros(3)), gains * e)
+
+
+@pytest.mark.parametrize("maneuver", ["swing_up", "hold_up", "swing_down", "hold_down"])
+def test_the_gain_cap_leaves_the_planned_manoeuvres_alone(model, dynamics, maneuver):
+    """Along the plans K_i T / m_i stays below 0.43: the paper's 66 ms loop is untouched."""
+    gains = velocity_gains(nominal_inertia_diagonal(model)[:3])
+    ref = plan(maneuver, **({"hold_time": 1.0} if maneuver.startswith("hold") else {}))
+    for t in np.linspace(ref.t[0], ref.t[-1], 50):
+        m = dynamics.mass_matrix(np.asarray(ref.sample(t).q, float))
+        np.testing.assert_array_equal(capped_gains(gains, m, 0.012), gains)
 
 
 def test_held_reference_torque_is_the_plans_at_mid_period():

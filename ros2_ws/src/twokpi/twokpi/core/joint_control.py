@@ -36,6 +36,27 @@ LOOP_TAU = 0.066
 #: Time constant of the position correction while holding without a plan (s): an
 #: order of magnitude slower than the velocity loop, so the two do not interact.
 HOLD_TAU = 1.0
+#: The largest share of a joint's speed error a loop may correct in one control period,
+#: K_i T / m_i (capped_gains). The loop samples and commands every T (12 ms), so a gain
+#: of 1 or more overshoots every period and diverges with the command's latency.
+MAX_PERIOD_GAIN = 0.5
+
+
+def capped_gains(gains, mass_matrix, control_period: float) -> np.ndarray:
+    """The gains K, each capped so that K_i T / m_i ≤ MAX_PERIOD_GAIN at this pose.
+
+    K_i = M_ii/τ_loop is computed once, at the hanging rest pose (velocity_gains), where
+    it gives the paper's 66 ms; but the inertia a joint moves varies with the pose,
+    the yaw joint's 70-fold over the workspace (0.005 to 0.36 kg·m²), so at a folded
+    pose the same K corrects 3 times the error in a period: the loop rings and runs
+    away (a fallen pendulum's damping drove θ1 to 21 to 39 rad/s in
+    harness/fall_recovery: docs/faults.md). m_i = 1/(M⁻¹)_ii is the inertia joint i moves when every
+    other joint, the pendulum's included, gives way: the smallest it can meet. On the
+    planned manoeuvres K_i T / m_i stays within 0.43, so the cap leaves them alone.
+    """
+    gains = np.asarray(gains, float)
+    inertia = 1.0 / np.diag(np.linalg.inv(np.asarray(mass_matrix, float)))[: len(gains)]
+    return np.minimum(gains, MAX_PERIOD_GAIN * inertia / control_period)
 
 
 def velocity_gains(inertia_diagonal, loop_tau: float = LOOP_TAU) -> np.ndarray:
@@ -46,7 +67,9 @@ def velocity_gains(inertia_diagonal, loop_tau: float = LOOP_TAU) -> np.ndarray:
 class JointVelocityController:
     """τ = τ^r + K (q̇_set − q̇), clipped to ±effort_limit (actuated joints only).
 
-    The paper's loop ("paper" in plugins.VELOCITY_LOOPS): proportional, stateless. Every
+    The paper's loop ("paper" in plugins.VELOCITY_LOOPS): proportional, stateless. Given
+    the nominal model (`dynamics`) and the measured `joints`, K is capped at their pose
+    (capped_gains), as the joint controller's own loop of stops and recoveries is. Every
     loop takes the same inputs at a control instant: the arm's measured speeds q̇, their
     set-points, τ^r, and optionally `joints` = (q, q̇) of all joints as measured and
     `motion`, the plan's sample τ^r was taken from (held_reference_sample); without
@@ -58,18 +81,26 @@ class JointVelocityController:
     #: whether the loop needs the nominal model (make_velocity_loop's `dynamics`)
     needs_dynamics = False
 
-    def __init__(self, gains, effort_limit, control_period: float = 0.012):
+    def __init__(self, gains, effort_limit, control_period: float = 0.012, dynamics=None):
         self.gains = np.asarray(gains, float)
         self.effort_limit = np.asarray(effort_limit, float)
         self.control_period = control_period
+        self.dynamics = dynamics
 
     def reset(self) -> None:
         """Forget any internal state (a new manoeuvre, or after a stop); none here."""
 
+    def gains_at(self, joints) -> np.ndarray:
+        """K at the measured `joints` = (q, q̇): capped there if the loop has the model."""
+        if self.dynamics is None or joints is None:
+            return self.gains
+        return capped_gains(self.gains, self.dynamics.mass_matrix(joints[0]),
+                            self.control_period)
+
     def torque(self, q_dot, q_dot_set, effort_ref, joints=None,
                motion: ReferenceSample | None = None) -> np.ndarray:
-        tau = (np.asarray(effort_ref, float)
-               + self.gains * (np.asarray(q_dot_set, float) - np.asarray(q_dot, float)))
+        tau = (np.asarray(effort_ref, float) + self.gains_at(joints)
+               * (np.asarray(q_dot_set, float) - np.asarray(q_dot, float)))
         return np.clip(tau, -self.effort_limit, self.effort_limit)
 
 
@@ -130,7 +161,7 @@ class RobustVelocityController(JointVelocityController):
                  identification_time: float = 3.0, theta_max: float = 1.0,
                  regularisation: float = 0.01, deadband: float = 0.02,
                  settle_time: float = 0.1):
-        super().__init__(gains, effort_limit, control_period)
+        super().__init__(gains, effort_limit, control_period, dynamics)
         if dynamics is None:
             raise ValueError("the robust velocity loop needs the nominal model (dynamics)")
         if (min(identification_time, theta_max, regularisation) <= 0.0
@@ -203,12 +234,12 @@ class RobustVelocityController(JointVelocityController):
         if motion is None or joints is None:
             self.previous = None
             self.rest_periods = 0
-            return super().torque(q_dot, q_dot_set, effort_ref)
+            return super().torque(q_dot, q_dot_set, effort_ref, joints)
         q, qd = (np.asarray(x, float) for x in joints)
         self._observe(q, qd)
         e = np.asarray(q_dot_set, float) - np.asarray(q_dot, float)
         used = np.where(np.abs(self.theta) > self.deadband, self.theta, 0.0)
-        unclipped = np.asarray(effort_ref, float) + self.gains * e
+        unclipped = np.asarray(effort_ref, float) + self.gains_at(joints) * e
         if np.any(used):  # (within the deadband the paper's torque, without the model)
             y = self.dynamics.mass_regressor(motion.q, motion.q_d1, motion.q_d2)[:len(e)]
             unclipped = unclipped + y @ used

@@ -4,9 +4,10 @@ plant, with no ROS transport (as a respawned pendulum controller meets it).
 The arm holds its pose of the hold upright while the pendulum, tilted `tilt` off upright
 towards the azimuth `direction`, falls for `fall_time`; then the damper runs as the
 pendulum controller's damping mode does (core/damping.SwingDamper: V, then its joint
-speeds every 12 ms), the paper's velocity loop under it with the hanging rest's
-torques, each command applied `command_latency` after its measurement (the graph's
-sensor-to-torque latency, longer on a loaded machine).
+speeds every 12 ms), the joint controller's loop of recoveries under it (the paper's,
+its gains capped at the measured pose) with the hanging rest's torques, each command
+applied `command_latency` after its measurement (the graph's sensor-to-torque latency,
+longer on a loaded machine).
 """
 
 from __future__ import annotations
@@ -19,9 +20,9 @@ import numpy as np
 from twokpi.core.damping import SwingDamper
 from twokpi.core.derivator import Derivator
 from twokpi.core.joint_control import (
+    JointVelocityController,
     held_reference_sample,
     hold_setpoint,
-    make_velocity_loop,
     velocity_gains,
 )
 from twokpi.core.kinematics import cardan_angles, jacobian_s, pendulum_state
@@ -58,8 +59,8 @@ def recover_from_fall(direction: float, fall_time: float, *, tilt: float = math.
     plant = PybulletPlant(model, physics_dt, initial_arm=arm0,
                           initial_phi=cardan_angles(model, arm0, u0))
     derivator = Derivator(model.encoder_resolution, tau=0.004, clock=model.transition_clock)
-    loop = make_velocity_loop("paper", velocity_gains(nominal_inertia_diagonal(model)[:n]),
-                              model.effort_limit, CONTROL_PERIOD, nominal_dynamics(model))
+    loop = JointVelocityController(velocity_gains(nominal_inertia_diagonal(model)[:n]),
+                                   model.effort_limit, CONTROL_PERIOD, nominal_dynamics(model))
     damper = SwingDamper(model.l_h, model.g, float(min(model.velocity_limit[:n])))
     per_measurement = int(round(model.measurement_period / physics_dt))
     per_control = int(round(CONTROL_PERIOD / model.measurement_period))
@@ -80,7 +81,7 @@ def recover_from_fall(direction: float, fall_time: float, *, tilt: float = math.
                     qd_set = damper.joint_setpoint(jacobian, damper.setpoint(h, s, s_home))
                     peak_set = np.maximum(peak_set, np.abs(qd_set))
                     smallest = min(smallest, float(np.linalg.svd(jacobian, compute_uv=False)[-1]))
-                pending.append((step + latency, loop.torque(qd[:n], qd_set, effort)))
+                pending.append((step + latency, loop.torque(qd[:n], qd_set, effort, (q, qd))))
             for _ in range(per_measurement):
                 while pending and pending[0][0] <= step:
                     plant.set_torques(pending.pop(0)[1])

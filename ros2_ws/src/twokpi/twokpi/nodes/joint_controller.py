@@ -13,7 +13,8 @@ stale for more than `stale_after`, emergency stop, drive fault), the arm is brou
 rest within its limits, each joint decelerated at `stop_deceleration` (harder near a
 position limit) and then held where it stopped, with the nominal model's torques for
 that motion whatever the pendulum does (core/safety.held_arm_torque) plus the same
-velocity loop (the paper's: a robust loop's state is reset, core/joint_control). It
+velocity loop (the paper's, its gains capped at the measured pose where they would
+diverge, core/joint_control.capped_gains; a robust loop's state is reset). It
 follows again as soon as its inputs are fresh (after an emergency stop or a drive
 fault, once /reset was called). The state and the reason are on /diagnostics and in
 the log.
@@ -107,7 +108,8 @@ class JointControllerNode(Node):
             raise ConfigError(f"parameter 'velocity_loop' of node '{self.get_name()}': "
                               f"{err}") from None
         self.law_name = velocity_loop
-        self.safe_loop = JointVelocityController(gains, limits, period)  # stops, recoveries
+        # stops, recoveries: capped at the measured pose, where those can take the arm
+        self.safe_loop = JointVelocityController(gains, limits, period, self.dynamics)
         self.recovering = False  # the pendulum controller's mode is aborted or damping
         self.track = ReferenceTrack(self.model, dynamics=self.dynamics)
         stop = SafeStop(deceleration, self.model.position_lower[: self.n_arm],
@@ -283,7 +285,7 @@ class JointControllerNode(Node):
             # The paper's loop; the chosen one is reset, to follow again from a clean state.
             if not self.instants.law_fault:
                 self.law.reset()
-            tau = self.safe_loop.torque(a.qd[:n], a.qd_set, effort_ref)
+            tau = self.safe_loop.torque(a.qd[:n], a.qd_set, effort_ref, (a.q, a.qd))
         self.commands += 1
         self.pub.publish(self.out.write(a.stamp_ns, effort=tau))
 
