@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from twokpi.nodes.runner import ended_cleanly
 
 BENCH = Path(__file__).resolve().parents[2] / "bench"
 NODES = {"sim", "derivator", "pendulum_controller", "joint_controller", "planner"}
@@ -129,7 +130,7 @@ def test_lockstep(tmp_path, ros_env):
     assert g["success"], g
     assert set(g["cpu_share"]) == NODES
     assert g["cpu_per_sim_second"] > 0 and r["graph_over_harness"] > 0
-    assert all(v == 0 for v in g["exit_codes"].values()), g["exit_codes"]
+    assert all(ended_cleanly(v) for v in g["exit_codes"].values()), g["exit_codes"]
     assert all(v > 0 for v in r["module_us_per_call"].values())
 
 

@@ -28,6 +28,7 @@ from capabilities import fifo_refused
 from faultrun import Run
 from twokpi.core.model import load_robot_model
 from twokpi.nodes.convert import NS, stamp_to_ns
+from twokpi.nodes.runner import ended_cleanly
 from twokpi_bringup.graph import Graph
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -335,6 +336,6 @@ def test_reset_brings_the_graph_back_to_idle_ready_for_a_plan(run):
 
 
 def test_every_node_exits_cleanly_after_the_faults(run):
-    assert run.exit_codes == {name: 0 for name in run.exit_codes}, run.exit_codes
+    assert all(ended_cleanly(c) for c in run.exit_codes.values()), run.exit_codes
     assert set(run.exit_codes) == {"sim", "derivator", "pendulum_controller",
                                    "joint_controller", "planner"}

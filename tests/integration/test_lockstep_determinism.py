@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import pytest
 import rclpy
+from twokpi.nodes.runner import ended_cleanly
 from twokpi_bringup.graph import Graph
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -56,7 +57,7 @@ def _run(bags, name: str, groups=()) -> list[tuple]:
     finally:
         codes = graph.stop()
         context.try_shutdown()
-    assert all(c == 0 for c in codes.values()), codes
+    assert all(ended_cleanly(c) for c in codes.values()), codes
     return [(stamp_to_ns(m.ros_msg.header.stamp), tuple(m.ros_msg.position),
              tuple(m.ros_msg.velocity))
             for m in read_ros2_messages(str(next((bags / name).glob("*.mcap"))),

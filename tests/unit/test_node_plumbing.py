@@ -146,6 +146,45 @@ def test_node_scripts_spin_with_the_executor_asked_for(ros_env):
     assert "Traceback" not in bad.stderr
 
 
+def test_a_teardown_that_hangs_holding_the_gil_is_cut_by_its_limit():
+    """limit_teardown ends a process stuck in native code with the GIL held (as rclpy's
+    destroy_node once in some thousand stops), which no Python thread could: the exit
+    status says so, and counts as a clean stop; any other death does not."""
+    import subprocess
+    import sys
+
+    from twokpi.nodes.runner import TEARDOWN_CUT, ended_cleanly
+
+    code = ("import ctypes; from twokpi.nodes.runner import limit_teardown;"
+            "limit_teardown(0.2); ctypes.PyDLL(None).sleep(60)")  # PyDLL keeps the GIL
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=30)
+    assert out.returncode == TEARDOWN_CUT, out
+    assert ended_cleanly(out.returncode) and ended_cleanly(0)
+    assert not any(ended_cleanly(c) for c in (1, 2, -9, -15))
+
+
+def test_the_graph_names_a_node_whose_teardown_was_cut_and_counts_it_clean(capsys):
+    """A node stand-in whose teardown, begun at its SIGINT, hangs holding the GIL: the
+    graph's stop gets TEARDOWN_CUT within the limit, not its 20 s kill, and says so."""
+    import subprocess
+    import sys
+
+    from twokpi.nodes.runner import TEARDOWN_CUT
+    from twokpi_bringup.graph import Graph
+
+    code = ("import ctypes, signal, time; from twokpi.nodes.runner import limit_teardown;"
+            "signal.signal(signal.SIGINT,"
+            " lambda *_: (limit_teardown(0.2), ctypes.PyDLL(None).sleep(60)));"
+            "print('spinning', flush=True); time.sleep(60)")
+    node = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert node.stdout.readline() == "spinning\n"
+    graph = Graph(groups=())
+    graph.procs = {"sim": node}
+    assert graph.stop(timeout=20.0) == {"sim": TEARDOWN_CUT}
+    assert "sim: rcl's teardown of the node hung after its work was done" in \
+        capsys.readouterr().err
+
+
 def test_joint_controller_refuses_an_unknown_velocity_loop_at_start_up(ros_env):
     """velocity_loop is checked before the node runs: one line naming the choices, exit 2;
     both known loops start."""

@@ -31,7 +31,7 @@ from pathlib import Path
 from twokpi.nodes.param_schema import SHARED
 from twokpi.nodes.qos import DIAGNOSTICS, STREAM
 from twokpi.nodes.realtime import FIFO_ENV, check_fifo, fifo_priority
-from twokpi.nodes.runner import IN_GRAPH
+from twokpi.nodes.runner import IN_GRAPH, TEARDOWN_CUT, TEARDOWN_LIMIT, ended_cleanly
 from twokpi.rosenv import apply_ros_defaults
 from twokpi.view import DEFAULT_HOST, DEFAULT_PORT, tcp_port
 
@@ -369,6 +369,10 @@ class Graph:
                 except subprocess.TimeoutExpired:
                     p.kill()
                     codes[name] = p.wait()
+                if codes[name] == TEARDOWN_CUT:
+                    print(f"twokpi-graph: {name}: rcl's teardown of the node hung after its "
+                          f"work was done; it ended itself after {TEARDOWN_LIMIT:g} s "
+                          "(docs/faults.md)", file=sys.stderr, flush=True)
             if i < len(groups) - 1 and group:
                 time.sleep(drain)
         return codes
@@ -574,4 +578,4 @@ def main(argv=None) -> int:
         codes = graph.stop()
         context.try_shutdown()
         print(f"twokpi-graph: stopped; exit codes {codes}", flush=True)
-    return 0 if all(c in (0, -signal.SIGINT) for c in codes.values()) else 1
+    return 0 if all(ended_cleanly(c) or c == -signal.SIGINT for c in codes.values()) else 1

@@ -193,14 +193,39 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
             if close:
                 close()
             flush_publishers(node)
+        limit_teardown()
+        for node in nodes:
             node.destroy_node()
         context.try_shutdown()
     return 0
 
 
+def limit_teardown(limit: float | None = None) -> None:
+    """End the process by SIGALRM (exit status TEARDOWN_CUT) if it is still running
+    `limit` wall seconds (default TEARDOWN_LIMIT) from now.
+
+    Called once the node's own work is done (closed, last messages acknowledged), before
+    rcl tears it down: about once in a few thousand stops rclpy's `destroy_node` never
+    returns (docs/faults.md), spinning inside rcl_node_fini with the GIL held, so only
+    the kernel's default action on the alarm can end it; no Python thread could.
+    """
+    signal.signal(signal.SIGALRM, signal.SIG_DFL)
+    signal.setitimer(signal.ITIMER_REAL, TEARDOWN_LIMIT if limit is None else limit)
+
+
+def ended_cleanly(code: int | None) -> bool:
+    """A node script's exit status that says it stopped cleanly: 0, or its teardown
+    cut by `limit_teardown` after its work was done."""
+    return code in (0, TEARDOWN_CUT)
+
+
 #: Wall s after which a node still stopping dumps its threads' stacks (a graph kills a
 #: node 20 s after its SIGINT).
 STOP_DUMP_AFTER = 5.0
+#: Wall s rcl's teardown of a node may take once the node's work is done (milliseconds
+#: normally); the exit status of a process whose teardown was cut then.
+TEARDOWN_LIMIT = 6.0
+TEARDOWN_CUT = -signal.SIGALRM
 
 #: Executor of every node script, by the TWOKPI_EXECUTOR environment variable.
 EXECUTORS = ("events", "single")
