@@ -20,6 +20,7 @@ import rclpy
 from foxclient import FoxClient
 from twokpi.bag.reader import count_messages
 from twokpi.cli.swing import run_swing
+from twokpi.nodes.runner import ended_cleanly
 from twokpi_bringup.graph import Graph
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -119,7 +120,7 @@ def test_up_hold_down_succeeds_judged_from_the_data(run):
 
 def test_every_node_exits_cleanly_on_sigint(run):
     _, codes, _, logs, _ = run
-    assert codes == {name: 0 for name in codes}, (codes, sorted(logs.iterdir()))
+    assert all(ended_cleanly(c) for c in codes.values()), (codes, sorted(logs.iterdir()))
     assert len(codes) == 7
 
 
@@ -149,9 +150,11 @@ def test_bag_holds_every_instant_of_every_node_output(run):
     clock_period), with ground truth (the recorder
     subscribes to it, so the simulator publishes it). Efforts: every
     control instant (the joint controller holds the arm on its own before the first
-    set-point). Set-points and pendulum states: every control instant from the first
-    one the pendulum controller saw (its subscription matches a few instants after
-    physics starts) to the end.
+    set-point). Set-points: every control instant from the first one the pendulum
+    controller saw (its subscription matches a few instants after physics starts) to
+    the end; pendulum states the same from the instant their writer matched the
+    recorder's reader (a writer matches each reader on its own: /pendulum_state's came
+    192 ms after the set-points' once, one core busy; before it no reader had them).
     """
     _, _, bag, *_ = run
     counts = count_messages(bag)
@@ -166,7 +169,9 @@ def test_bag_holds_every_instant_of_every_node_output(run):
     setpoints = _stamps(bag, "/joint_velocity_setpoint")
     assert setpoints[0] < 1_000_000_000
     assert setpoints == [t for t in control if t >= setpoints[0]]
-    assert _stamps(bag, "/pendulum_state") == setpoints
+    states = _stamps(bag, "/pendulum_state")
+    assert states[0] < 1_000_000_000
+    assert states == [t for t in setpoints if t >= states[0]]
     assert counts["/reference"] == 1
     assert counts["/robot_description"] == 1
 

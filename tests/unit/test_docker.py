@@ -33,6 +33,7 @@ from pathlib import Path, PurePosixPath
 import pytest
 import yaml
 from procs import process_state
+from twokpi.nodes.runner import ended_cleanly
 from twokpi_bringup import params_file
 from twokpi_bringup.graph import NODES, REALTIME_CHAIN, REALTIME_PRIORITY, RECORDER, Graph
 
@@ -667,7 +668,10 @@ def test_graph_runs_on_the_host_network_as_one_unprivileged_user(graph_run):
 @live
 def test_every_container_exits_cleanly_on_stop(graph_run):
     exits = graph_run["exits"]
-    assert exits == {name: 0 for _, name in (*NODES, RECORDER)}, (exits, graph_run["logs"])
+    assert set(exits) == {name for _, name in (*NODES, RECORDER)}, exits
+    # docker-init reports its child's death by signal N as exit code 128 + N
+    statuses = [-(c - 128) if c > 128 else c for c in exits.values()]
+    assert all(ended_cleanly(c) for c in statuses), (exits, graph_run["logs"])
 
 
 @live
