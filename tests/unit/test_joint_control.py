@@ -264,7 +264,8 @@ def test_robust_loop_reports_its_estimate_and_the_weight_of_its_data(model, dyna
     ctrl = _robust(model, dynamics)
     assert ctrl.diagnostics() == {"mass_estimate": [0.0, 0.0, 0.0], "mass_estimate_weight": 0.0,
                                   "mass_estimate_residual_max": [0.0, 0.0, 0.0],
-                                  "mass_estimate_inertial_max": [0.0, 0.0, 0.0]}
+                                  "mass_estimate_inertial_max": [0.0, 0.0, 0.0],
+                                  "mass_estimate_outliers": 0}
     motion, truth = _motion(model), np.array([0.0, 0.3, -0.2])
     _hold(ctrl, dynamics, motion.q, truth, 40, motion)
     shown = ctrl.diagnostics()
@@ -311,6 +312,26 @@ def test_robust_loop_identification_accounts_for_the_arms_acceleration(model, dy
     np.testing.assert_allclose(ctrl.theta, 0.0, atol=1e-3)
 
 
+def test_robust_loop_leaves_out_a_period_no_weight_explains(model, dynamics):
+    """One rest period with a 26 N·m inertial term on θ2 (a joint-state pair 1.6 rad/s
+    apart; once in a graph's first second: θ̂ ran to its bounds) is left out, counted;
+    the estimate and its figures stay those of the rest."""
+    motion, truth = _motion(model), np.array([0.0, 0.3, -0.2])
+    clean, spiked = _robust(model, dynamics), _robust(model, dynamics)
+    _hold(clean, dynamics, motion.q, truth, 40, motion)
+    _hold(spiked, dynamics, motion.q, truth, 20, motion)
+    held = spiked.torque(np.zeros(3), np.zeros(3), np.zeros(3), (motion.q, np.zeros(5)),
+                         motion)
+    glitch = np.array([0.0, 1.6, 0.0, 0.0, 0.0])  # one sample's speed on θ2
+    spiked.torque(glitch[:3], np.zeros(3), held, (motion.q, glitch), motion)
+    _hold(spiked, dynamics, motion.q, truth, 18, motion)
+    shown = spiked.diagnostics()
+    assert shown["mass_estimate_outliers"] == 2  # the pair into the glitch, and out of it
+    np.testing.assert_allclose(spiked.theta, clean.theta, atol=0.01)
+    assert max(shown["mass_estimate_inertial_max"]) < 1.0
+    assert clean.diagnostics()["mass_estimate_outliers"] == 0
+
+
 def test_robust_loop_anti_windup_under_saturation(model, dynamics):
     # a period whose command was clipped at a limit is not learned from; the torque
     # stays within the limits and the estimate within ±theta_max
@@ -323,8 +344,9 @@ def test_robust_loop_anti_windup_under_saturation(model, dynamics):
         tau = ctrl.torque(np.zeros(3), np.zeros(3), beyond, (q, np.zeros(5)), motion)
         assert np.all(np.abs(tau) <= limit) and tau[1] == limit[1]
     np.testing.assert_allclose(ctrl.theta, 0.0)
-    # a (wrong) torque far beyond any weight, unclipped: the estimate stops at its bound
-    far = dynamics.gravity_torque(q)[:3] + [0.0, 20.0, 10.0]
+    # a (wrong) torque beyond the bounds' weights, unclipped, not yet an outlier (within
+    # RESIDUAL_NOISE of the heaviest arm's 3.9 N·m): the estimate stops at its bound
+    far = dynamics.gravity_torque(q)[:3] + [0.0, 4.5, 0.0]
     for _ in range(60):
         ctrl.torque(np.zeros(3), np.zeros(3), far, (q, np.zeros(5)), motion)
     assert np.max(np.abs(ctrl.theta)) == pytest.approx(ctrl.theta_max)

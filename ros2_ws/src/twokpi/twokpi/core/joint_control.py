@@ -112,6 +112,9 @@ def hanging_rest(motion: ReferenceSample) -> bool:
 
 #: |q̇^r|, |q̈^r| (rad/s, rad/s²) under which the plan counts as at rest.
 REST_SPEED = 1e-6
+#: Holding-torque residual (N·m) that noise alone may add to a weight's: twice the
+#: largest a rest of the nominal robot gave (0.49 N·m on θ2, realtime graph).
+RESIDUAL_NOISE = 1.0
 
 
 class RobustVelocityController(JointVelocityController):
@@ -150,9 +153,14 @@ class RobustVelocityController(JointVelocityController):
     corrections). The first `settle_time` (0.1 s) of a rest is not used: the arm is
     still settling from a swing or the start, and a late command (20 ms of latency)
     puts torque and acceleration at different instants (θ̂ 0.75 off at the start of a
-    20 ms run when used). Anti-windup: a period whose command was clipped at an effort
-    limit is not used (the actuator was at its edge, not where the model holds), and
-    θ̂ stays within ±theta_max (a link weighs between 0 and 2 times the nominal).
+    20 ms run when used). Nor is a period whose residual no weight within the bounds
+    explains: |d_i| beyond Σ_j |Y_g,ij| theta_max + RESIDUAL_NOISE on some joint. Once,
+    in a graph's first second, one period with an inertial term of 26 N·m on θ2 (a rest
+    gives 0.5 at most) ran θ̂ to its bounds and spoiled the swing-up (docs/faults.md);
+    the periods left out are counted (`outliers`). Anti-windup: a period whose command
+    was clipped at an effort limit is not used (the actuator was at its edge, not where
+    the model holds), and θ̂ stays within ±theta_max (a link weighs between 0 and 2
+    times the nominal).
     """
 
     needs_dynamics = True
@@ -190,16 +198,18 @@ class RobustVelocityController(JointVelocityController):
         # part): one outlier and a steady bias read differently there.
         self.residual_max = np.zeros(len(self.gains))
         self.inertial_max = np.zeros(len(self.gains))
+        self.outliers = 0  # rest periods left out, their residual beyond any weight's
 
     def diagnostics(self) -> dict:
         """What the joint controller's /diagnostics shows of the loop: θ̂ (relative mass
         error per link, dynamics.links), the weight of the data behind it (0 to 1), and
         the largest holding-torque residual |d| and inertial term |M q̈| per arm joint
-        among those data (N·m)."""
+        among those data (N·m), and how many rest periods were left out as outliers."""
         return {"mass_estimate": np.round(self.theta, 4).tolist(),
                 "mass_estimate_weight": round(self.weight, 4),
                 "mass_estimate_residual_max": np.round(self.residual_max, 3).tolist(),
-                "mass_estimate_inertial_max": np.round(self.inertial_max, 3).tolist()}
+                "mass_estimate_inertial_max": np.round(self.inertial_max, 3).tolist(),
+                "mass_estimate_outliers": self.outliers}
 
     def identify(self, y_g, d) -> None:
         """One holding-torque observation: d ≈ Y_g θ (arm joints)."""
@@ -225,6 +235,9 @@ class RobustVelocityController(JointVelocityController):
         inertial = (self.dynamics.mass_matrix(q_m) @ qdd)[:n]
         d = tau0 - (self.dynamics.bias_torque(q_m, qd_m)[:n] + inertial)
         y_g = self.dynamics.mass_regressor(q_m, qd_m, np.zeros_like(qdd))[:n]
+        if np.any(np.abs(d) > np.abs(y_g).sum(axis=1) * self.theta_max + RESIDUAL_NOISE):
+            self.outliers += 1  # no weight within the bounds makes it
+            return
         self.identify(y_g, d)
         self.residual_max = np.maximum(self.residual_max, np.abs(d))
         self.inertial_max = np.maximum(self.inertial_max, np.abs(inertial))
