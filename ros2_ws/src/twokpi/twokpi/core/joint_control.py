@@ -50,9 +50,10 @@ def capped_gains(gains, mass_matrix, control_period: float) -> np.ndarray:
     the yaw joint's 70-fold over the workspace (0.005 to 0.36 kg·m²), so at a folded
     pose the same K corrects 3 times the error in a period: the loop rings and runs
     away (a fallen pendulum's damping drove θ1 to 21 to 39 rad/s in
-    harness/fall_recovery: docs/faults.md). m_i = 1/(M⁻¹)_ii is the inertia joint i moves when every
-    other joint, the pendulum's included, gives way: the smallest it can meet. On the
-    planned manoeuvres K_i T / m_i stays within 0.43, so the cap leaves them alone.
+    harness/fall_recovery: docs/faults.md). m_i = 1/(M⁻¹)_ii is the inertia joint i
+    moves when every other joint, the pendulum's included, gives way: the smallest it
+    can meet. On the planned manoeuvres K_i T / m_i stays within 0.43, so the cap
+    leaves them alone.
     """
     gains = np.asarray(gains, float)
     inertia = 1.0 / np.diag(np.linalg.inv(np.asarray(mass_matrix, float)))[: len(gains)]
