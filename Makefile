@@ -18,8 +18,10 @@ setup:
 demo: setup
 	@$(BIN)/twokpi-demo
 
+# One pytest worker per core (pytest-xdist); tests/conftest.py says how the tests are
+# shared out. PYTEST_ARGS=-n0 runs them all in one process.
 test: setup
-	@$(BIN)/python -m pytest $(PYTEST_ARGS)
+	@$(BIN)/python -m pytest -n auto --dist loadgroup $(PYTEST_ARGS)
 
 # The image built without a registry and the compose graph run (docker/README.md).
 test-docker: setup
