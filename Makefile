@@ -18,10 +18,9 @@ setup:
 demo: setup
 	@$(BIN)/twokpi-demo
 
-# One pytest worker per core (pytest-xdist); tests/conftest.py says how the tests are
-# shared out. PYTEST_ARGS=-n0 runs them all in one process.
+# The realtime tests alone, then the others on one pytest worker per core (scripts/test.sh).
 test: setup
-	@$(BIN)/python -m pytest -n auto --dist loadgroup $(PYTEST_ARGS)
+	@scripts/test.sh $(PYTEST_ARGS)
 
 # The image built without a registry and the compose graph run (docker/README.md).
 test-docker: setup

@@ -55,21 +55,3 @@ def own_domain(monkeypatch) -> int:
     yield lock.domain_id
     lock.handle.close()
 
-
-#: The xdist work unit of every test that runs a realtime graph (its chain at SCHED_FIFO).
-REALTIME_UNIT = "realtime"
-
-
-def pytest_collection_modifyitems(config, items):
-    """make test's workers (`pytest -n`, `--dist loadgroup`) take whole test modules, so
-    that a module's scenario fixture runs once, and every test that runs a realtime
-    graph goes to one worker, one after another (REALTIME_UNIT: the realtime-marked
-    ones and those that say `xdist_group(REALTIME_UNIT)`), so two realtime chains never
-    compete at SCHED_FIFO for the two cores; beside them runs the other worker's normal
-    priority work. That unit is the longest, so it comes first."""
-    for item in items:
-        if item.get_closest_marker("realtime"):
-            item.add_marker(pytest.mark.xdist_group(REALTIME_UNIT))
-        elif not item.get_closest_marker("xdist_group"):
-            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
-    items.sort(key=lambda item: item.get_closest_marker("xdist_group").args[0] != REALTIME_UNIT)

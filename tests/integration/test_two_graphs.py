@@ -5,10 +5,12 @@
    /clock timeline, every measurement once).
 2. With ROS_DOMAIN_ID forced to one domain: a second `twokpi-graph` exits 2, refused by
    the first one's graph lock, naming the domain and the holder; a second `twokpi-sim`
-   started by hand exits 2 too (by discovery: a node takes no lock); the first graph's
-   swing-up then succeeds (judged from its data).
+   started by hand exits 2 too (by discovery: the graph's nodes take no node lock); the
+   first graph's swing-up then succeeds (judged from its data).
 3. On a domain set by hand, where no lock can tell (a lone simulator holds none): the
    graph finds the simulator by discovery and exits 2.
+4. A simulator started by hand holds its name's lock: a second one, and a graph, on its
+   domain exit 2 naming it, and it runs on.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from pathlib import Path
 
 import pytest
 from twokpi.nodes import presence
-from twokpi.nodes.runner import IN_GRAPH
+from twokpi.nodes.runner import IN_GRAPH, ended_cleanly
 from twokpi.rosdomain import CLAIMED_ENV
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -119,6 +121,29 @@ def test_a_graph_on_a_domain_set_by_hand_finds_a_lockless_simulator_by_discovery
     finally:
         sim.send_signal(signal.SIGINT)
         sim.communicate(timeout=60)
+
+
+def test_a_node_started_by_hand_holds_its_name_on_its_domain(ros_env):
+    sim = subprocess.Popen([str(BIN / "twokpi-sim")], env=ros_env, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, text=True)
+    try:
+        assert "plant ready" in _read_until(sim, "plant ready")
+        second = subprocess.run([str(BIN / "twokpi-sim")], env=ros_env, text=True,
+                                capture_output=True, timeout=60)
+        assert second.returncode == 2, second.stderr
+        assert (f"a node named 'sim' is already on the graph (ROS_DOMAIN_ID="
+                f"{ros_env['ROS_DOMAIN_ID']}; seen by pid {sim.pid} of this machine)"
+                in second.stderr)
+        graph = subprocess.run([str(BIN / "twokpi-graph")], env=ros_env, text=True,
+                               capture_output=True, timeout=60)
+        assert graph.returncode == 2, graph.stderr
+        assert f"node sim (pid {sim.pid} holds its lock)" in graph.stderr
+        assert "Traceback" not in second.stderr + graph.stderr
+        assert sim.poll() is None
+    finally:
+        sim.send_signal(signal.SIGINT)
+        sim.communicate(timeout=60)
+    assert ended_cleanly(sim.returncode)
 
 
 def _read_until(proc: subprocess.Popen, text: str) -> str:

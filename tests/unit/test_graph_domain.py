@@ -1,6 +1,7 @@
 """A graph's claim on its domain: the graph lock, when the locks answer for the whole
-domain and when discovery must (twokpi_bringup/domain.py, twokpi/rosdomain.py), and the
-start-up phases' clock (twokpi_bringup/phases.py)."""
+domain and when discovery must (twokpi_bringup/domain.py, twokpi/rosdomain.py); a node
+started by hand's claim on its name (twokpi/nodes/presence.py); and the start-up phases'
+clock (twokpi_bringup/phases.py)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,9 @@ import subprocess
 import sys
 import time
 
+import pytest
+from twokpi.nodes import presence
+from twokpi.nodes.presence import NameTaken, claim_node_name
 from twokpi.rosdomain import (
     CLAIMED_ENV,
     GRAPH,
@@ -18,8 +22,12 @@ from twokpi.rosdomain import (
     held_domains,
     lock_domain_id,
     lock_graph,
+    lock_node,
+    node_holder,
 )
-from twokpi_bringup.domain import discovery_stays_here, locks_answer
+from twokpi.rosenv import discovery_stays_here
+from twokpi_bringup.domain import locks_answer, open_graph_domain
+from twokpi_bringup.graph import Graph
 from twokpi_bringup.phases import Phases, process_start
 
 
@@ -74,6 +82,65 @@ def test_discovery_stays_here_on_loopback_without_static_peers():
     assert discovery_stays_here({"ROS_AUTOMATIC_DISCOVERY_RANGE": "OFF"})
     assert not discovery_stays_here({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"})
     assert not discovery_stays_here({"ROS_STATIC_PEERS": "10.0.0.2"})
+
+
+def test_a_node_name_is_one_processes_where_the_locks_answer_no_discovery_is_asked(
+        monkeypatch):
+    domain = claim_domain_id("x")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain.domain_id))
+    monkeypatch.setenv(CLAIMED_ENV, str(domain.domain_id))
+    asked = []
+    monkeypatch.setattr(presence, "present", lambda *a: asked.append(a) or [])
+    try:
+        first = claim_node_name(None, "sim")  # no context: the locks alone answered
+        assert asked == [] and node_holder(domain.domain_id, "sim").endswith("node sim")
+        with pytest.raises(NameTaken, match=f"pid {os.getpid()} of this machine"):
+            claim_node_name(None, "sim")  # another open file: another process's claim
+        second = claim_node_name(None, "derivator")  # another name is free
+        first.handle.close()
+        claim_node_name(None, "sim").handle.close()  # free again once released
+        second.handle.close()
+        assert asked == [] and node_holder(domain.domain_id, "sim") is None
+    finally:
+        domain.handle.close()
+
+
+@pytest.mark.parametrize("where", ["graph lock held", "set by hand", "beyond loopback"])
+def test_where_the_locks_cannot_answer_discovery_decides_and_a_found_name_is_not_kept(
+        monkeypatch, where):
+    domain = claim_domain_id("x")
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain.domain_id))
+    monkeypatch.setenv(CLAIMED_ENV, str(domain.domain_id))
+    graph = lock_graph(domain.domain_id, f"{GRAPH} (x)") if where == "graph lock held" else None
+    if where == "set by hand":
+        monkeypatch.delenv(CLAIMED_ENV)
+    if where == "beyond loopback":
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+    found = []
+    monkeypatch.setattr(presence, "present", lambda context, names: found)
+    try:
+        claim_node_name(None, "sim").handle.close()  # discovery saw nothing
+        found.append("node sim")
+        with pytest.raises(NameTaken, match="discovery"):
+            claim_node_name(None, "sim")
+        assert node_holder(domain.domain_id, "sim") is None  # the lock was let go
+    finally:
+        domain.handle.close()
+        if graph:
+            graph.handle.close()
+
+
+def test_a_graph_is_refused_where_a_node_of_its_own_runs_by_hand(capsys):
+    domain = int(os.environ["ROS_DOMAIN_ID"])  # the test run's (conftest)
+    node = lock_node(domain, "planner", "node planner")
+    try:
+        assert open_graph_domain("twokpi-graph", domain, None, Graph()) is None
+    finally:
+        node.handle.close()
+    err = capsys.readouterr().err
+    assert f"ROS_DOMAIN_ID={domain} already has a twokpi graph" in err
+    assert f"node planner (pid {os.getpid()} holds its lock)" in err
+    assert graph_holder(domain) is None  # its graph lock let go
 
 
 def test_process_start_reads_the_starttime_after_a_name_with_spaces_and_parens():

@@ -14,7 +14,10 @@ know that their domain was free when it was claimed and is held for them.
 
 A graph also holds its domain's *graph lock* (`lock_graph`, `twokpi-ros-graph-<id>.lock`)
 for its life, whoever holds the domain's lock (a test run holds the domain its graphs
-run on): a second graph of this machine on the domain finds it held, at once.
+run on): a second graph of this machine on the domain finds it held, at once. A node
+started by hand (not by a graph) holds its name's *node lock* on its domain
+(`lock_node`, `twokpi-ros-node-<id>-<name>.lock`): a second node of that name, or a graph
+of a node of that name, finds it held.
 """
 
 from __future__ import annotations
@@ -53,6 +56,10 @@ def _graph_lock_path(domain_id: int) -> Path:
     return _LOCK_DIR / f"twokpi-ros-graph-{domain_id}.lock"
 
 
+def _node_lock_path(domain_id: int, name: str) -> Path:
+    return _LOCK_DIR / f"twokpi-ros-node-{domain_id}-{name}.lock"
+
+
 def lock_domain_id(domain_id: int, holder: str = "") -> DomainLock | None:
     """Lock `domain_id` for this process, noting `holder`; None if another process has it."""
     return _lock(_lock_path(domain_id), domain_id, holder)
@@ -61,6 +68,12 @@ def lock_domain_id(domain_id: int, holder: str = "") -> DomainLock | None:
 def lock_graph(domain_id: int, holder: str) -> DomainLock | None:
     """The graph lock of `domain_id` for this process; None if another graph has it."""
     return _lock(_graph_lock_path(domain_id), domain_id, holder)
+
+
+def lock_node(domain_id: int, name: str, holder: str) -> DomainLock | None:
+    """The node lock of `name` (a ROS node name: letters, digits, underscores) on
+    `domain_id` for this process; None if another process has it."""
+    return _lock(_node_lock_path(domain_id, name), domain_id, holder)
 
 
 def _lock(path: Path, domain_id: int, holder: str) -> DomainLock | None:
@@ -128,6 +141,11 @@ def domain_holder(domain_id: int) -> str | None:
 def graph_holder(domain_id: int) -> str | None:
     """"pid holder" of the graph lock of `domain_id` if a graph holds it, else None."""
     return _holder(_graph_lock_path(domain_id))
+
+
+def node_holder(domain_id: int, name: str) -> str | None:
+    """"pid holder" of the node lock of `name` on `domain_id` if a process holds it."""
+    return _holder(_node_lock_path(domain_id, name))
 
 
 def held_domains(holder: str = GRAPH) -> dict[int, str]:

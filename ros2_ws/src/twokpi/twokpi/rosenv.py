@@ -12,6 +12,14 @@ import os
 DEFAULT_DISCOVERY_RANGE = "LOCALHOST"
 
 
+def discovery_stays_here(env=os.environ, own_peers: bool = False) -> bool:
+    """Whether discovery reaches this machine's participants only: loopback range and no
+    static peers, except the hosts a graph made itself (`own_peers`, --hosts)."""
+    local = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", DEFAULT_DISCOVERY_RANGE) in (
+        "LOCALHOST", "OFF")
+    return local and (own_peers or not env.get("ROS_STATIC_PEERS"))
+
+
 def apply_ros_defaults() -> None:
     """Set ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST unless the user has set it."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", DEFAULT_DISCOVERY_RANGE)

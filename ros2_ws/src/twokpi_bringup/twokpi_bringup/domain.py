@@ -12,12 +12,12 @@ started it and holds it) and discovery reaches this machine only, so no graph ca
 it unseen. Elsewhere (a ROS_DOMAIN_ID set by hand, which a graph of another machine or
 one started without the lock, by `ros2 launch`, may use; discovery widened to other
 machines) a probe listens to discovery for a while (nodes/presence.py): a simulator, a
-/clock publisher, any of the graph's node names.
+/clock publisher, any of the graph's node names. A node of the graph's started by hand
+on this machine holds its name's node lock on the domain, which refuses the graph too.
 """
 
 from __future__ import annotations
 
-import os
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,9 +30,10 @@ from twokpi.rosdomain import (
     domain_holder,
     graph_holder,
     lock_graph,
+    node_holder,
     use_free_domain,
 )
-from twokpi.rosenv import DEFAULT_DISCOVERY_RANGE
+from twokpi.rosenv import discovery_stays_here
 
 #: What betrays a running twokpi graph (besides its node names).
 TOPICS = ("/clock",)
@@ -45,14 +46,6 @@ def take_domain(prog: str, say=print) -> tuple[int, DomainLock | None]:
         say(f"ROS_DOMAIN_ID={domain_id}: use it for twokpi-swing / twokpi-view in another "
             f"terminal (export ROS_DOMAIN_ID={domain_id})")
     return domain_id, lock
-
-
-def discovery_stays_here(env=os.environ, own_peers: bool = False) -> bool:
-    """Whether discovery reaches this machine's participants only: loopback range and no
-    static peers, except the hosts this graph made itself (`own_peers`, --hosts)."""
-    local = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", DEFAULT_DISCOVERY_RANGE) in (
-        "LOCALHOST", "OFF")
-    return local and (own_peers or not env.get("ROS_STATIC_PEERS"))
 
 
 def locks_answer(domain_id: int, lock: DomainLock | None, own_peers: bool = False) -> bool:
@@ -91,6 +84,12 @@ def open_graph_domain(prog: str, domain_id: int, lock: DomainLock | None, graph,
         if graph_lock:
             graph_lock.handle.close()
         print(_refusal(prog, domain_id, [f"{who} holds its lock"]), file=sys.stderr)
+        return None
+    by_hand = [f"node {n} (pid {h.split()[0]} holds its lock)" for _, n in graph.nodes()
+               if (h := node_holder(domain_id, n))]
+    if by_hand:
+        graph_lock.handle.close()
+        print(_refusal(prog, domain_id, by_hand), file=sys.stderr)
         return None
     phase("domain's graph lock taken")
     context = rclpy.context.Context()

@@ -5,8 +5,9 @@ parameters YAML (twokpi_bringup/config/twokpi.yaml) is loaded first, so that
 `--ros-args -p name:=value` given by the user overrides it, as with `ros2 run`.
 SIGINT and SIGTERM shut the node down cleanly, between callbacks (its `close()` runs).
 A node whose name is already on the graph (a second simulator started by hand on a
-running graph) says so and exits 2 before it publishes anything; a node a graph script
-starts (IN_GRAPH set) skips that wait: the script has checked the domain already.
+running graph) says so and exits 2 before it publishes anything (nodes/presence.py:
+its name's lock, and discovery where the locks cannot answer); a node a graph script
+starts (IN_GRAPH set) skips that check: the script has checked the domain already.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
-from twokpi.nodes.presence import present
+from twokpi.nodes.presence import NameTaken, claim_node_name
 
 ROS_ARGS_HELP = (
     "ROS arguments follow --ros-args, as with `ros2 run`: for example\n"
@@ -149,18 +150,22 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
     rclpy.init(args=rclpy_args, context=context, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Node] = []
     executor = None
+    name_lock = None
     try:
         try:
             priority = fifo_priority(os.environ.get(FIFO_ENV))
         except ValueError as err:
             raise ConfigError(f"{FIFO_ENV}: {err}") from None
         name = node_name_of(rclpy_args, _script_node) if len(makers) == 1 else ""
-        if name and not os.environ.get(IN_GRAPH) and present(context, [name]):
-            domain = os.environ.get("ROS_DOMAIN_ID", "0")
-            raise ConfigError(f"a node named '{name}' is already on the graph "
-                              f"(ROS_DOMAIN_ID={domain}): not starting a second one. Use "
-                              "another domain (export ROS_DOMAIN_ID=N) or another name "
-                              f"(--ros-args -r __node:={name}2)")
+        if name and not os.environ.get(IN_GRAPH):
+            try:
+                name_lock = claim_node_name(context, name)
+            except NameTaken as found:
+                domain = os.environ.get("ROS_DOMAIN_ID", "0")
+                raise ConfigError(f"a node named '{name}' is already on the graph "
+                                  f"(ROS_DOMAIN_ID={domain}; seen by {found}): not starting "
+                                  "a second one. Use another domain (export ROS_DOMAIN_ID=N) "
+                                  f"or another name (--ros-args -r __node:={name}2)") from None
         for make in makers:
             nodes.append(make(context))
         executor = make_executor(context)
@@ -197,6 +202,8 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
         for node in nodes:
             node.destroy_node()
         context.try_shutdown()
+        if name_lock is not None:
+            name_lock.handle.close()
     return 0
 
 
