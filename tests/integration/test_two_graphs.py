@@ -7,8 +7,8 @@
    the first one's graph lock, naming the domain and the holder; a second `twokpi-sim`
    started by hand exits 2 too (by discovery: the graph's nodes take no node lock); the
    first graph's swing-up then succeeds (judged from its data).
-3. On a domain set by hand, where no lock can tell (a lone simulator holds none): the
-   graph finds the simulator by discovery and exits 2.
+3. On a domain set by hand, where no lock can tell (a simulator of a graph started by
+   `ros2 launch` holds none): the graph finds the simulator by discovery and exits 2.
 4. A simulator started by hand holds its name's lock: a second one, and a graph, on its
    domain exit 2 naming it, and it runs on.
 """
@@ -104,7 +104,7 @@ def test_a_second_graph_or_simulator_on_a_busy_domain_exits_2_and_the_first_runs
 
 def test_a_graph_on_a_domain_set_by_hand_finds_a_lockless_simulator_by_discovery(ros_env):
     env = {k: v for k, v in ros_env.items() if k != CLAIMED_ENV}  # as set by hand
-    # A simulator alone takes no lock (a graph started by `ros2 launch` takes none).
+    # Started as a graph's node (IN_GRAPH): no node lock, as one `ros2 launch` started.
     sim = subprocess.Popen([str(BIN / "twokpi-sim")], env={**env, IN_GRAPH: "1"},
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
