@@ -26,10 +26,13 @@ first=$?
 say "part 2 of 2: the other tests, one worker per core"
 "$py" -m pytest -n auto --dist loadfile -m "not realtime" "$@"
 second=$?
-if ok "$first" && ok "$second" && ! { [ "$first" = 5 ] && [ "$second" = 5 ]; }; then
+if [ "$first" = 5 ] && [ "$second" = 5 ]; then
+  say "no test selected in either part"
+  exit 5
+fi
+if ok "$first" && ok "$second"; then
   say "both parts passed"
   exit 0
 fi
 say "failed: realtime part exit $first, other part exit $second"
-[ "$first" = 5 ] && [ "$second" = 5 ] && exit 5
 exit 1

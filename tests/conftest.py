@@ -54,4 +54,3 @@ def own_domain(monkeypatch) -> int:
     monkeypatch.setenv(CLAIMED_ENV, str(lock.domain_id))
     yield lock.domain_id
     lock.handle.close()
-
