@@ -37,7 +37,7 @@ from twokpi.view import DEFAULT_HOST, DEFAULT_PORT, tcp_port
 
 from twokpi_bringup import hosts as netns
 from twokpi_bringup import params_file
-from twokpi_bringup.dds import use_graph_profile
+from twokpi_bringup.dds import profile_in_use, use_graph_profile
 from twokpi_bringup.domain import open_graph_domain, take_domain
 from twokpi_bringup.phases import Phases
 from twokpi_bringup.supervise import Supervisor
@@ -547,6 +547,7 @@ def main(argv=None) -> int:
         print(f"twokpi-graph: {err}", file=sys.stderr)
         return 2
     use_graph_profile()
+    phase(f"Fast DDS profile {profile_in_use()}")
     domain_id, _lock = take_domain("twokpi-graph")  # the lock lives as long as the graph
     phase(f"domain {domain_id} taken")
     held = open_graph_domain("twokpi-graph", domain_id, _lock, graph,

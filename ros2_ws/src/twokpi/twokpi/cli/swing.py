@@ -47,8 +47,8 @@ def parse_args(argv):
     parser.add_argument("--settle", type=float, default=1.0,
                         help="sim seconds watched after the end (default 1)")
     parser.add_argument("--wait", type=float, default=30.0,
-                        help="wall seconds to wait for the /plan service and the graph's data "
-                             "(default 30)")
+                        help="wall seconds to wait for the /plan service, the graph's data "
+                             "and each answer (default 30)")
     parser.add_argument("--json", action="store_true", help="print the outcome as JSON")
     return parser.parse_args(argv)
 
@@ -72,9 +72,12 @@ def run_swing(args, context, print_line=print, check=None) -> dict:
                     "message": "no /pendulum_state or /joint_efforts publisher within "
                                f"{args.wait:g} s: is the whole graph running?"}
         client.request(args.maneuver, args.radius, args.hold_time, args.start_delay)
+        answer_by = time.monotonic() + args.wait
         while not client.done:
             executor.spin_once(timeout_sec=0.1)
             check()
+            if client.response is None and time.monotonic() > answer_by:
+                return {"success": False, "refused": True, "message": no_answer("/plan", args.wait)}
         return client.summary()
     finally:
         executor.remove_node(client)
@@ -92,11 +95,20 @@ def call_trigger(service: str, context, wait: float) -> dict:
             return {"success": False, "refused": True,
                     "message": f"no {service} service: is the graph running? (twokpi-graph)"}
         future = client.call_async(Trigger.Request())
-        executor.spin_until_future_complete(future)
+        executor.spin_until_future_complete(future, timeout_sec=wait)
+        if not future.done():
+            return {"success": False, "refused": True, "message": no_answer(service, wait)}
         return {"success": future.result().success, "message": future.result().message}
     finally:
         executor.remove_node(node)
         node.destroy_node()
+
+
+def no_answer(service: str, wait: float) -> str:
+    # A DDS service can drop its answer (sent before the server has matched this
+    # client's reply reader): say so rather than wait for ever.
+    return (f"no answer from {service} within {wait:g} s: the request or its answer was "
+            "lost, or the graph is stalled (see its /diagnostics); try again")
 
 
 def format_summary(out: dict) -> str:
