@@ -347,9 +347,12 @@ class Graph:
     def stop(self, timeout: float = 20.0, drain: float = 0.5) -> dict[str, int]:
         """Stop the nodes upstream first, the recorder last; return the exit codes.
 
-        The simulator stops first; `drain` seconds later (time for the messages in flight
-        to reach the nodes downstream) the controllers and planner stop, then the
-        recorder, so that the bag holds the graph's last messages. A process still
+        The simulator stops first; `drain` seconds after it exited (time for the nodes
+        downstream to answer its last measurements) the controllers and planner stop,
+        and once they have exited the recorder, so that the bag holds the graph's last
+        messages: a node exits only after its reliable subscribers, the recorder among
+        them, acknowledged its last messages (nodes/runner.flush_publishers), and the
+        recorder takes what has arrived before it closes the bag. A process still
         running `timeout` seconds after its SIGINT is killed.
         """
         first = self.process_of("sim")
@@ -373,7 +376,7 @@ class Graph:
                     print(f"twokpi-graph: {name}: rcl's teardown of the node hung after its "
                           f"work was done; it ended itself after {TEARDOWN_LIMIT:g} s "
                           "(docs/faults.md)", file=sys.stderr, flush=True)
-            if i < len(groups) - 1 and group:
+            if i == 0 and group:
                 time.sleep(drain)
         return codes
 
