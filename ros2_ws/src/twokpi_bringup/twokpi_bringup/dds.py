@@ -26,9 +26,9 @@ behind it wait. Under load a newcomer is matched late, past the window in which 
 listener passes that check at once, and the chain's sends waited 0.3 to 0.5 s: the
 drive tripped (docs/faults.md, "A newcomer under load").
 A port is also where a killed process leaves a zombie that its restarted successor can
-inherit. With only a UDP receive locator a participant opens no port and announces none,
-so no one opens it either. Sending to a participant without this profile (a user's own
-tool) still goes through its shared memory.
+inherit. With only a UDP receive locator a participant has no shared-memory port of its
+own and announces none, so no other process opens one of its. Sending to a participant
+without this profile (a user's own tool) still goes through that one's shared memory.
 A profiles file the user chose (FASTRTPS_DEFAULT_PROFILES_FILE or
 FASTDDS_DEFAULT_PROFILES_FILE) is used instead,
 untouched; discovery's range (ROS_AUTOMATIC_DISCOVERY_RANGE) is not changed.
