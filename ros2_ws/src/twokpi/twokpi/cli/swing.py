@@ -105,8 +105,8 @@ def call_trigger(service: str, context, wait: float) -> dict:
 
 
 def no_answer(service: str, wait: float) -> str:
-    # A DDS service can drop its answer (sent before the server has matched this
-    # client's reply reader): say so rather than wait for ever.
+    # rmw_fastrtps drops an answer its server sends before discovery has paired it with
+    # this client (docs/faults.md): say so rather than wait for ever.
     return (f"no answer from {service} within {wait:g} s: the request or its answer was "
             "lost, or the graph is stalled (see its /diagnostics); try again")
 
