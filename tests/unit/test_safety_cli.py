@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import threading
 from pathlib import Path
 
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from twokpi.nodes.joint_controller import JointControllerNode
@@ -26,9 +24,9 @@ pytestmark = pytest.mark.ros
 SWING = Path(sys.executable).parent / "twokpi-swing"
 
 
-def _cli(executor, env, *args):
+def _cli(executor, env, *args, wait: float = 20):
     """Run twokpi-swing in a child process while this process serves its call."""
-    proc = subprocess.Popen([str(SWING), *args, "--wait", "20"],
+    proc = subprocess.Popen([str(SWING), *args, "--wait", f"{wait:g}"],
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     assert executor.spin_until(lambda: proc.poll() is not None, timeout=60)
     return proc.returncode, proc.stdout.read()
@@ -46,44 +44,26 @@ def test_stop_and_reset_from_the_command_line(executor, ros_env):
     assert code == 0 and "released" in out and not jc.instants.emergency_stop
 
 
-class _Unanswered:
-    """A real service (and the streams twokpi-swing follows) that answers only once
-    released: its callback waits, on an executor thread of its own."""
+def _unanswered(context, srv_type, name: str) -> Node:
+    """A real service that never answers (its callback waits on a future nobody
+    completes, so the executor goes on), and the streams twokpi-swing follows."""
+    node = Node("unanswered", context=context)
 
-    def __init__(self, srv_type, name: str):
-        self.context = rclpy.context.Context()
-        rclpy.init(context=self.context)
-        self.node = Node("unanswered", context=self.context)
-        self.release = threading.Event()
-        self.node.create_service(srv_type, name, self._late)
-        for msg_type, topic in ((PendulumState, "/pendulum_state"), (JointState, "/joint_efforts")):
-            self.node.create_publisher(msg_type, topic, STREAM)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+    async def never(request, response):
+        await Future()
 
-    def _late(self, request, response):
-        self.release.wait(timeout=120)
-        return response
-
-    def __enter__(self):
-        self.thread.start()
-        return self
-
-    def __exit__(self, *exc):
-        self.release.set()
-        self.executor.shutdown()
-        self.thread.join(timeout=30)
-        self.node.destroy_node()
-        self.context.try_shutdown()
+    node.create_service(srv_type, name, never)
+    for msg_type, topic in ((PendulumState, "/pendulum_state"), (JointState, "/joint_efforts")):
+        node.create_publisher(msg_type, topic, STREAM)
+    return node
 
 
 @pytest.mark.parametrize("args, service, srv_type", [
     (("reset",), "/reset", Trigger), (("swing_up",), "/plan", PlanManeuver)])
-def test_an_answer_that_never_comes_is_said_within_the_wait(ros_env, args, service, srv_type):
-    with _Unanswered(srv_type, service):
-        proc = subprocess.run([str(SWING), *args, "--wait", "3"], env=ros_env, text=True,
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=120)
-    assert proc.returncode == 2, proc.stdout
-    assert f"no answer from {service} within 3 s" in proc.stdout
-    assert "Traceback" not in proc.stdout
+def test_an_answer_that_never_comes_is_said_within_the_wait(executor, ros_env, args, service,
+                                                            srv_type):
+    executor.add(_unanswered(executor.context, srv_type, service))
+    code, out = _cli(executor, ros_env, *args, wait=3)
+    assert code == 2, out
+    assert f"no answer from {service} within 3 s" in out
+    assert "Traceback" not in out
