@@ -8,7 +8,7 @@ from faultprobe import FaultProbe
 from std_srvs.srv import Trigger
 from twokpi.nodes.runner import make_executor
 from twokpi.nodes.swing_client import SwingClient
-from twokpi.testing import request_swing
+from twokpi.testing import request_swing, retire
 
 
 class Run:
@@ -21,6 +21,7 @@ class Run:
         self.executor = make_executor(context)
         self.probe = FaultProbe(context)
         self.executor.add_node(self.probe)
+        self.following: list[SwingClient] = []  # the swings not yet over
 
     def spin_until(self, condition, timeout=120.0, what=""):
         deadline = time.monotonic() + timeout
@@ -29,7 +30,13 @@ class Run:
             self.executor.spin_once(timeout_sec=0.05)
 
     def swing(self, maneuver, **kw) -> SwingClient:
-        return request_swing(self.executor, self.context, maneuver, **kw)
+        """A new swing; the clients of those that are over stop listening first."""
+        for client in [c for c in self.following if c.done]:
+            retire(self.executor, client)
+            self.following.remove(client)
+        client = request_swing(self.executor, self.context, maneuver, **kw)
+        self.following.append(client)
+        return client
 
     def call(self, service: str) -> Trigger.Response:
         client = self.probe.triggers[service]

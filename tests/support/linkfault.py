@@ -21,6 +21,7 @@ from std_srvs.srv import Trigger
 from twokpi.nodes.convert import NS, stamp_to_ns
 from twokpi.nodes.runner import make_executor
 from twokpi.nodes.swing_client import SwingClient
+from twokpi.testing import retire
 from twokpi_bringup import hosts as netns
 
 #: Wall seconds at the end of the outage in which the probe must hear no new sim time
@@ -53,6 +54,7 @@ def main() -> int:
         client.request(maneuver, **kw)
         spin_until(lambda: client.response is not None, 60.0, f"an answer to {maneuver}")
         spin_until(lambda: client.done, 120.0, f"the end of {maneuver}")
+        retire(executor, client)
         return client
 
     def reset() -> Trigger.Response:
@@ -92,6 +94,7 @@ def main() -> int:
         out["outage_wall_s"] = time.monotonic() - down
         spin_until(lambda: holding.done, 120.0, "the end of the hold")
         out["hold"] = holding.summary()
+        retire(executor, holding)
         out["diagnostic_errors"] = sorted({f"{s.name}: {s.message}" for s in probe.statuses
                                            if s.level == 2})
         if not recover:

@@ -129,6 +129,19 @@ def request_swing(executor, context, maneuver: str, settle_time: float = 1.0,
     return client
 
 
+def retire(executor, client) -> None:
+    """Take a finished SwingClient off `executor`; what it recorded stays readable.
+
+    A client follows four streams (/clock every simulated millisecond among them) in
+    Python callbacks: finished clients left on a test's executor multiplied that work, and
+    under load its queue fell so far behind a lockstep graph that the answer to the next
+    request was taken 85 to 95 s after it arrived (docs/faults.md, "Answers taken late").
+    The node is not destroyed: the events executor may still run a callback it had queued
+    for it, which must find its subscriptions alive; it goes with its context.
+    """
+    executor.remove_node(client)
+
+
 def swing_on(graph, maneuver: str, settle_time: float = 1.0, **request) -> dict:
     """`maneuver` on a started graph, followed to its end: the judged summary."""
     client = request_swing(graph.executor, graph.context, maneuver, settle_time, **request)
@@ -137,8 +150,7 @@ def swing_on(graph, maneuver: str, settle_time: float = 1.0, **request) -> dict:
                    f"the end of {maneuver}")
         return client.summary()
     finally:
-        graph.executor.remove_node(client)
-        client.destroy_node()
+        retire(graph.executor, client)
 
 
 # -- graphs ------------------------------------------------------------------------------
