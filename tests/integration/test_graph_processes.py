@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import socket
 import threading
 import xml.etree.ElementTree as ET
@@ -97,6 +98,8 @@ def run(tmp_path_factory):
         graph.start()
         watcher.start()
         graph.wait_ready(context, timeout=STARTUP)
+        ports = {name: _shm_ports(p.pid) for name, p in graph.procs.items()}
+        ports["the test"] = _shm_ports(os.getpid())
         assert watcher.watching.wait(timeout=STARTUP)
         args = argparse.Namespace(maneuver="up_hold_down", radius=0.0, hold_time=3.0,
                                   start_delay=0.0, settle=1.5, wait=30.0, json=True)
@@ -106,7 +109,13 @@ def run(tmp_path_factory):
         watcher.join(timeout=30.0)
         codes = graph.stop()
         context.try_shutdown()
-    return outcome, codes, bags / "uhd", bags / "logs", watcher
+    return outcome, codes, bags / "uhd", bags / "logs", ports, watcher
+
+
+def _shm_ports(pid: int) -> list[str]:
+    """The Fast DDS shared-memory ports process `pid` has mapped."""
+    with open(f"/proc/{pid}/maps") as maps:
+        return sorted({line.split()[-1] for line in maps if "/dev/shm/fastrtps_port" in line})
 
 
 def test_up_hold_down_succeeds_judged_from_the_data(run):
@@ -119,9 +128,16 @@ def test_up_hold_down_succeeds_judged_from_the_data(run):
 
 
 def test_every_node_exits_cleanly_on_sigint(run):
-    _, codes, _, logs, _ = run
+    _, codes, _, logs, *_ = run
     assert all(ended_cleanly(c) for c in codes.values()), (codes, sorted(logs.iterdir()))
     assert len(codes) == 7
+
+
+def test_no_process_of_the_graph_receives_through_shared_memory(run):
+    """The graph's profile (twokpi_bringup/dds.py): every process receives over UDP, so
+    none has a shared-memory port another would open (docs/faults.md)."""
+    *_, ports, _ = run
+    assert len(ports) == 8 and ports == {name: [] for name in ports}, ports
 
 
 def _stamps(bag, topic):

@@ -9,7 +9,7 @@ from twokpi_bringup.dds import PROFILES_ENV, profile_in_use, use_graph_profile
 NS = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
 
-def test_the_profile_shortens_announcements_and_every_writers_heartbeat_only():
+def test_the_profile_shortens_announcements_and_heartbeats_and_receives_over_udp_only():
     env: dict[str, str] = {}
     path = use_graph_profile(env)
     assert env == {PROFILES_ENV[0]: path} and use_graph_profile(dict(env)) is None
@@ -28,8 +28,14 @@ def test_the_profile_shortens_announcements_and_every_writers_heartbeat_only():
         period = writer.find(".//p:heartbeatPeriod", NS)
         assert (period.find("p:sec", NS).text, period.find("p:nanosec", NS).text) == (
             "0", "100000000")
+    # user data is received on UDP only (no shared-memory port), on every interface the
+    # UDP transport has, on a port of Fast DDS's choosing: one locator, no address, no port
+    locators = root.find(".//p:participant//p:defaultUnicastLocatorList", NS)
+    assert [e.tag.split("}")[1] for e in locators.iter()] == [
+        "defaultUnicastLocatorList", "locator", "udpv4"]
     # nothing about where discovery goes (the range stays the environment's)
     assert root.find(".//p:initialPeersList", NS) is None
+    assert root.find(".//p:metatrafficUnicastLocatorList", NS) is None
     assert root.find(".//p:transport_descriptors", NS) is None
 
 

@@ -16,6 +16,20 @@ has at a heartbeat, and a stopping node waits for those acknowledgements, so tha
 recorder has its last messages (nodes/runner.flush_publishers). With the default it waited
 out its 1 s limit at nearly every stop: a recorded graph's stop took 3.6 s, now 1.8 s. The
 realtime graph's CPU and missed instants did not change (bench_realtime, side by side).
+A fourth keeps a newcomer from stalling a running realtime graph: every participant
+receives over UDP (loopback, within the machine) only, never through Fast DDS's shared
+memory transport, which rmw_fastrtps adds for the LOCALHOST range whatever a profile or
+FASTDDS_BUILTIN_TRANSPORTS says. A process sending to a shared-memory port for the first
+time opens it, and opening checks that the port's listeners are alive: if one has not
+woken since the port's watchdog last looked, the opener sleeps a third of the health
+check's timeout (333 ms by default) before it looks again, holding the participant's send
+lock, so that every send of that process waits. A fresh port passes at once; under load a
+newcomer is matched late, after its first watchdog pass, and the chain's sends waited
+0.3 to 0.55 s: the drive tripped (docs/faults.md, "A newcomer under load").
+A port is also where a killed process leaves a zombie that its restarted successor can
+inherit. With only a UDP receive locator a participant has no shared-memory port of its
+own and announces none, so no other process opens one of its. Sending to a participant
+without this profile (a user's own tool) still goes through that one's shared memory.
 A profiles file the user chose (FASTRTPS_DEFAULT_PROFILES_FILE or
 FASTDDS_DEFAULT_PROFILES_FILE) is used instead,
 untouched; discovery's range (ROS_AUTOMATIC_DISCOVERY_RANGE) is not changed.
@@ -34,6 +48,9 @@ PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="twokpi_graph" is_default_profile="true">
     <rtps>
+      <defaultUnicastLocatorList>
+        <locator><udpv4/></locator>
+      </defaultUnicastLocatorList>
       <builtin>
         <discovery_config>
           <leaseAnnouncement><sec>0</sec><nanosec>200000000</nanosec></leaseAnnouncement>

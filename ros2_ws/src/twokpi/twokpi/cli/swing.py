@@ -105,8 +105,8 @@ def call_trigger(service: str, context, wait: float) -> dict:
 
 
 def no_answer(service: str, wait: float) -> str:
-    # rmw_fastrtps drops an answer its server sends before discovery has paired it with
-    # this client (docs/faults.md): say so rather than wait for ever.
+    # An answer may never come (the server stalled or gone, the request or the answer
+    # lost): say so rather than wait for ever.
     return (f"no answer from {service} within {wait:g} s: the request or its answer was "
             "lost, or the graph is stalled (see its /diagnostics); try again")
 
