@@ -22,11 +22,6 @@ from twokpi_bringup.domain import open_graph_domain, take_domain
 from twokpi_bringup.graph import Graph
 from twokpi_bringup.supervise import fail_if_dead
 
-#: Sim seconds from the request to the manoeuvre's start, not the planner's default 1 s:
-#: the lockstep simulator waits for the controllers, which have the reference long before
-#: (the planner's minimum is 0.1 s).
-START_DELAY = 0.25
-
 
 def parse_args(argv):
     parser = argparse.ArgumentParser(
@@ -68,7 +63,7 @@ def main(argv=None) -> int:
         print(f"graph ready after {time.monotonic() - started:.1f} s; node logs in "
               f"{graph.log_dir}/", flush=True)
         swing = argparse.Namespace(maneuver="up_hold_down", radius=0.0, hold_time=args.hold_time,
-                                   start_delay=START_DELAY, settle=1.5, wait=30.0, json=False)
+                                   start_delay=0.0, settle=1.5, wait=30.0, json=False)
         outcome = run_swing(swing, context, check=lambda: fail_if_dead(graph),
                             print_line=lambda line: print("  " + line, flush=True))
     except KeyboardInterrupt:
