@@ -9,6 +9,7 @@ the tests of this module; the link fault in real time is in test_graph_hosts_lin
 
 from __future__ import annotations
 
+import ast
 import json
 import subprocess
 
@@ -19,6 +20,7 @@ from splitgraph import SplitGraph, root_links, root_routes
 from twokpi.bag.reader import count_messages
 from twokpi.core.kinematics import pendulum_direction
 from twokpi.core.model import load_robot_model
+from twokpi.nodes.runner import ended_cleanly
 from twokpi_bringup import hosts as netns
 
 pytestmark = [
@@ -141,6 +143,10 @@ def test_the_hosts_hold_only_their_loopback_and_the_link_and_the_root_namespace_
 
 def test_ctrl_c_stops_every_node_cleanly_and_removes_the_hosts(run):
     assert run["code"] == 0, run["output"][-2000:]
-    assert ("exit codes {'sim': 0, 'derivator': 0, 'pendulum_controller': 0, "
-            "'joint_controller': 0, 'planner': 0, 'recorder': 0}") in run["output"]
+    codes = ast.literal_eval(run["output"].split("stopped; exit codes ")[1].splitlines()[0])
+    # 0, or a teardown that rcl never finished, cut once the node's work was done
+    # (runner.limit_teardown, docs/faults.md): a node killed or failed is neither
+    assert set(codes) == {"sim", "derivator", "pendulum_controller", "joint_controller",
+                          "planner", "recorder"}, codes
+    assert all(ended_cleanly(code) for code in codes.values()), codes
     assert not run["left"]
