@@ -135,7 +135,7 @@ def retire(executor, client) -> None:
     A client follows four streams (/clock every simulated millisecond among them) in
     Python callbacks: finished clients left on a test's executor multiplied that work, and
     under load its queue fell so far behind a lockstep graph that the answer to the next
-    request was taken 85 to 95 s after it arrived (docs/faults.md, "Answers taken late").
+    request was taken 85 to 95 s after it was sent (docs/faults.md, "Answers taken late").
     The node is not destroyed: the events executor may still run a callback it had queued
     for it, which must find its subscriptions alive; it goes with its context.
     """
