@@ -21,7 +21,7 @@ class Run:
         self.executor = make_executor(context)
         self.probe = FaultProbe(context)
         self.executor.add_node(self.probe)
-        self.following: list[SwingClient] = []  # the swings not yet over
+        self.following: list[SwingClient] = []  # the swings' clients still on the executor
 
     def spin_until(self, condition, timeout=120.0, what=""):
         deadline = time.monotonic() + timeout

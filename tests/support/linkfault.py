@@ -11,6 +11,7 @@ happened; what the arm did is judged by the test from the control host's bag.
 
 from __future__ import annotations
 
+import functools
 import json
 import sys
 import time
@@ -18,10 +19,10 @@ import time
 import rclpy
 from faultprobe import FaultProbe
 from std_srvs.srv import Trigger
+from twokpi import testing
 from twokpi.nodes.convert import NS, stamp_to_ns
 from twokpi.nodes.runner import make_executor
 from twokpi.nodes.swing_client import SwingClient
-from twokpi.testing import retire
 from twokpi_bringup import hosts as netns
 
 #: Wall seconds at the end of the outage in which the probe must hear no new sim time
@@ -39,22 +40,12 @@ def main() -> int:
     probe = FaultProbe(context)
     executor.add_node(probe)
 
-    def spin_until(condition, timeout: float, what: str) -> None:
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"timed out ({timeout:g} s) waiting for {what}")
-            executor.spin_once(timeout_sec=0.05)
+    spin_until = functools.partial(testing.spin_until, executor)
 
     def swing(maneuver: str, **kw) -> SwingClient:
-        client = SwingClient(context=context, settle_time=1.0)
-        executor.add_node(client)
-        spin_until(client.client.service_is_ready, 60.0, "/plan")
-        assert client.wait_listening(executor.spin_once, 60.0), "no controller streams"
-        client.request(maneuver, **kw)
-        spin_until(lambda: client.response is not None, 60.0, f"an answer to {maneuver}")
+        client = testing.request_swing(executor, context, maneuver, **kw)
         spin_until(lambda: client.done, 120.0, f"the end of {maneuver}")
-        retire(executor, client)
+        testing.retire(executor, client)
         return client
 
     def reset() -> Trigger.Response:
@@ -71,12 +62,7 @@ def main() -> int:
         out["swing_up"] = swing("swing_up").summary()
         if not out["swing_up"].get("success"):
             raise AssertionError(f"the swing-up before the outage failed: {out['swing_up']}")
-        holding = SwingClient(context=context, settle_time=1.0)
-        executor.add_node(holding)
-        spin_until(holding.client.service_is_ready, 60.0, "/plan")
-        assert holding.wait_listening(executor.spin_once, 60.0), "no controller streams"
-        holding.request("hold_up", hold_time=hold)
-        spin_until(lambda: holding.response is not None, 60.0, "an answer to hold_up")
+        holding = testing.request_swing(executor, context, "hold_up", hold_time=hold)
         start = stamp_to_ns(holding.response.start_time)
         spin_until(lambda: probe.now_ns >= start + int(before * NS), 60.0, "the hold")
         out["link_down_sim_ns"] = probe.now_ns  # the probe's time: a lower bound
@@ -94,7 +80,7 @@ def main() -> int:
         out["outage_wall_s"] = time.monotonic() - down
         spin_until(lambda: holding.done, 120.0, "the end of the hold")
         out["hold"] = holding.summary()
-        retire(executor, holding)
+        testing.retire(executor, holding)
         out["diagnostic_errors"] = sorted({f"{s.name}: {s.message}" for s in probe.statuses
                                            if s.level == 2})
         if not recover:
