@@ -146,7 +146,7 @@ def test_interrupted_sweep_resumes_without_rerunning(tmp_path):
         assert "interrupted" in stderr and "Traceback" not in stderr
         # the local cluster goes with it: its processes end on their own, none is left
         left = [p for p in psutil.process_iter(["pid", "status"])
-                if _sid(p.pid) == sweep.pid and p.info["status"] != psutil.STATUS_ZOMBIE]
+                if _pgid(p.pid) == sweep.pid and p.info["status"] != psutil.STATUS_ZOMBIE]
         assert psutil.wait_procs(left, timeout=30)[1] == []
     first = stored_lines(out)
     assert 1 <= len(first) < 6 and not out.exists()
@@ -164,9 +164,9 @@ def test_interrupted_sweep_resumes_without_rerunning(tmp_path):
     assert doc["summary"]["by_parameter"]["mass"]["0.95"]["runs"] == 3
 
 
-def _sid(pid: int) -> int | None:
+def _pgid(pid: int) -> int | None:
     try:
-        return os.getsid(pid)
+        return os.getpgid(pid)
     except OSError:
         return None
 

@@ -27,7 +27,8 @@ STARTUP_TIMEOUT = 120.0  # s, a shared loaded machine starts Python processes sl
 
 
 class Processes:
-    """Child processes of one test, each in its own session; kill_all() ends them."""
+    """Child processes of one test, each in its own process group (the test's session, so
+    that its nice holds for them); kill_all() ends them."""
 
     def __init__(self):
         self.procs: list[subprocess.Popen] = []
@@ -35,7 +36,7 @@ class Processes:
     def start(self, args: list[str], **kw) -> subprocess.Popen:
         env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
                **kw.pop("env", {})}
-        proc = subprocess.Popen(args, start_new_session=True, env=env, **kw)
+        proc = subprocess.Popen(args, process_group=0, env=env, **kw)
         self.procs.append(proc)
         return proc
 
@@ -94,7 +95,7 @@ def sweep_args(*args, out: Path) -> list[str]:
 
 
 def run_sweep(*args, out: Path, timeout: float = 600.0) -> subprocess.CompletedProcess:
-    """twokpi-sweep to its end (its own session, killed with its group on a timeout)."""
+    """twokpi-sweep to its end (its own process group, killed with it on a timeout)."""
     with processes() as procs:
         proc = procs.start(sweep_args(*args, out=out), stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)

@@ -219,9 +219,12 @@ class Graph:
             env = self.hosts.env(self.placement[group[0]], env)
         out = open(self.log_dir / f"{name}.log", log_mode) if self.log_dir else None
         self.procs[name] = subprocess.Popen(
-            cmd, env=env, stdout=out, stderr=subprocess.STDOUT,
-            # Own session: Ctrl-C in a terminal reaches us and we forward it in order.
-            start_new_session=True, preexec_fn=_die_with_parent)
+            cmd, env=env, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,
+            # Own process group: Ctrl-C in a terminal reaches us and we forward it in
+            # order. Not a session of its own: the kernel shares the CPU fairly between
+            # sessions (autogroups) whatever their nice, so a graph started with `nice`
+            # would run its nodes at full weight (scripts/test.sh relies on it).
+            process_group=0, preexec_fn=_die_with_parent)
         if out:
             out.close()
 
