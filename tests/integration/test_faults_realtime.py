@@ -187,14 +187,22 @@ class Scenario(Run):
         end = min(self._chain_back(t), t + FAULT_WINDOW)
         out["window_s"] = (end - t) / NS
         out["speed"], _ = self.probe.peaks(t, end)
+        # (when each peak came, and the derivator's first output after the fault: a
+        # failure then says whether the held arm was pulled, or kicked as the chain came
+        # back)
+        out["peak_after_s"] = (self.probe.peak_times(t, end) - t) / NS
+        back = self.probe.joint_states_back(t)
+        out["joint_states_back_s"] = None if back is None else (back - t) / NS
         out["displacement"] = self.probe.displacement(t, end)
         out["speed_whole_window"], _ = self.probe.peaks(t, t + FAULT_WINDOW)
         out["report"] = self._reported_at(t)
         print(f"{self.node} {signal.Signals(sig).name}: peak |q̇| {out['speed'].round(3)} "
-              f"rad/s, moved {out['displacement'].round(3)} rad over {out['window_s']:.2f} s "
+              f"rad/s at {out['peak_after_s'].round(3)} s, moved "
+              f"{out['displacement'].round(3)} rad over {out['window_s']:.2f} s "
               f"(peak over 4 s {out['speed_whole_window'].round(2)}), "
               f"reported {None if out['report'] is None else _latency_ms(out['report'])} "
-              "ms after the node's last input")
+              f"ms after the node's last input; joint states after the fault from "
+              f"{out['joint_states_back_s']} s")
         self.faults[signal.Signals(sig).name] = out
         return out
 

@@ -150,6 +150,11 @@ class FaultProbe(Node):
         torque = np.max(sent, axis=0) if sent else np.zeros(N_ARM)  # none: a dead controller
         return speed, torque
 
+    def peak_times(self, since_ns: int, until_ns: int) -> np.ndarray:
+        """Sim time (ns) of each arm joint's max |q̇| (true) in [since, until]."""
+        window = [(t, v) for t, v in self.truth if since_ns <= t <= until_ns]
+        return np.array([window[i][0] for i in np.argmax([v for _, v in window], axis=0)])
+
     def displacement(self, since_ns: int, until_ns: int) -> np.ndarray:
         """Max |q − q(since)| (true) of each arm joint over [since, until]."""
         window = sorted((t, q) for t, q in self.positions if since_ns <= t <= until_ns)
