@@ -299,7 +299,7 @@ class Graph:
                     [] if start.service_is_ready() else ["service /sim/start"])
                 inputs = [f"matched inputs of {n}" for _, n in NODES if not connected.get(n)]
                 writers = [f"{need} subscriptions matched by the writer of {topic}"
-                           for topic, need in self._stream_subscribers()
+                           for topic, need in self._stream_subscribers(probe)
                            if matched.get(topic, 0) < need]
                 tell("every link and service seen", not links)
                 tell("every node's inputs matched", not inputs)
@@ -328,12 +328,25 @@ class Graph:
             return 0
         return 2 if topic == "/clock" else 1
 
-    def _stream_subscribers(self) -> list[tuple[str, int]]:
-        """(topic, subscriptions) of the periodic outputs (health.PERIODIC_OUTPUTS)."""
+    def _stream_subscribers(self, probe) -> list[tuple[str, int]]:
+        """(topic, subscriptions its writer must have matched) of the periodic outputs
+        (health.PERIODIC_OUTPUTS): the graph's own, and every other subscription the ROS
+        graph shows that can match the writer. Counting the graph's alone, a view's or a
+        test probe's match could stand in for the recorder's, still unmatched, and the
+        bag lost the first messages (seen on a starved machine)."""
+        from rclpy.qos import QoSCompatibility, qos_check_compatible
         from twokpi.nodes.health import PERIODIC_OUTPUTS
 
-        return [(topic, subs + self._recorder_subscriptions(topic)) for topic, _, subs in LINKS
-                if topic in PERIODIC_OUTPUTS]
+        needs = []
+        for topic, _, subs in LINKS:
+            if topic not in PERIODIC_OUTPUTS:
+                continue
+            writers = probe.get_publishers_info_by_topic(topic)
+            seen = sum(any(qos_check_compatible(w.qos_profile, r.qos_profile)[0]
+                           != QoSCompatibility.ERROR for w in writers)
+                       for r in probe.get_subscriptions_info_by_topic(topic))
+            needs.append((topic, max(subs + self._recorder_subscriptions(topic), seen)))
+        return needs
 
     def _missing(self, probe, client, names: set[str]) -> list[str]:
         missing = [f"node {n}" for _, n in self.nodes() if n not in names]
