@@ -15,6 +15,7 @@ import os
 import socket
 import threading
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import pytest
 import rclpy
@@ -100,6 +101,7 @@ def run(tmp_path_factory):
         graph.wait_ready(context, timeout=STARTUP)
         ports = {name: _shm_ports(p.pid) for name, p in graph.procs.items()}
         ports["the test"] = _shm_ports(os.getpid())
+        shares = {name: _cpu_share(p.pid) for name, p in graph.procs.items()}
         assert watcher.watching.wait(timeout=STARTUP)
         args = argparse.Namespace(maneuver="up_hold_down", radius=0.0, hold_time=3.0,
                                   start_delay=0.0, settle=1.5, wait=30.0, json=True)
@@ -109,7 +111,17 @@ def run(tmp_path_factory):
         watcher.join(timeout=30.0)
         codes = graph.stop()
         context.try_shutdown()
-    return outcome, codes, bags / "uhd", bags / "logs", ports, watcher
+    return outcome, codes, bags / "uhd", bags / "logs", shares, ports, watcher
+
+
+def _cpu_share(pid: int) -> tuple[str, int, bool]:
+    """What the kernel shares CPU time by for process `pid`: its autogroup (its session's,
+    where autogroups are on) and its nice; and whether it leads a process group."""
+    try:
+        autogroup = Path(f"/proc/{pid}/autogroup").read_text().split()[0]
+    except OSError:  # a kernel without autogroups: its session stands for it
+        autogroup = f"session {os.getsid(pid)}"
+    return autogroup, os.getpriority(os.PRIO_PROCESS, pid), os.getpgid(pid) == pid
 
 
 def _shm_ports(pid: int) -> list[str]:
@@ -131,6 +143,15 @@ def test_every_node_exits_cleanly_on_sigint(run):
     _, codes, _, logs, *_ = run
     assert all(ended_cleanly(c) for c in codes.values()), (codes, sorted(logs.iterdir()))
     assert len(codes) == 7
+
+
+def test_every_node_shares_the_cpu_as_the_graph_does_in_a_process_group_of_its_own(run):
+    """A graph started with `nice` (make test's part 2) runs its nodes niced: the nodes
+    are in the graph's autogroup, not each in a session of its own, whose fair share of
+    the CPU no nice would lower; a terminal's Ctrl-C reaches the graph alone."""
+    _, _, _, _, shares, *_ = run
+    own = _cpu_share(os.getpid())[:2]
+    assert len(shares) == 7 and shares == {name: (*own, True) for name in shares}, (own, shares)
 
 
 def test_no_process_of_the_graph_receives_through_shared_memory(run):

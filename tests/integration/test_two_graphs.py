@@ -24,7 +24,6 @@ import time
 from pathlib import Path
 
 import pytest
-from twokpi.nodes import presence
 from twokpi.nodes.runner import IN_GRAPH, ended_cleanly
 from twokpi.rosdomain import CLAIMED_ENV
 
@@ -75,16 +74,19 @@ def test_a_second_graph_or_simulator_on_a_busy_domain_exits_2_and_the_first_runs
         assert "twokpi-graph: ready" in _read_until(first, "twokpi-graph: ready")
         domain = ros_env["ROS_DOMAIN_ID"]
         started = time.monotonic()
-        second = subprocess.run([str(BIN / "twokpi-graph")], env=ros_env, text=True,
-                                capture_output=True, timeout=60)
+        second = subprocess.run([str(BIN / "twokpi-graph"), "--verbose"], env=ros_env,
+                                text=True, capture_output=True, timeout=60)
         refused_after = time.monotonic() - started
         print(f"second graph refused after {refused_after:.1f} s: {second.stderr.strip()}")
         assert second.returncode == 2, second.stderr
         assert f"ROS_DOMAIN_ID={domain} already has a twokpi graph" in second.stderr
         assert f"pid {first.pid} holds its lock" in second.stderr
         assert "export ROS_DOMAIN_ID" in second.stderr
-        # The lock answers before rclpy starts: no discovery wait (4 s) in it.
-        assert refused_after < presence.DISCOVERY_WAIT
+        # The lock answers before rclpy starts: no discovery wait (presence.DISCOVERY_WAIT)
+        # in it, as its phases say (judged from them, not from the time, which a starved
+        # start stretches: 4.8 s once, one core busy and the suite at nice 19)
+        assert f"domain {domain} taken" in second.stderr, second.stderr
+        assert "rclpy initialised" not in second.stderr, second.stderr
         sim = subprocess.run([str(BIN / "twokpi-sim")], env=ros_env, text=True,
                              capture_output=True, timeout=60)
         assert sim.returncode == 2, sim.stderr
