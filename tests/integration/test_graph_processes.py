@@ -118,7 +118,9 @@ def _cpu_share(pid: int) -> tuple[str, int, bool]:
     """What the kernel shares CPU time by for process `pid`: its autogroup (its session's,
     where autogroups are on) and its nice; and whether it leads a process group."""
     try:
-        autogroup = Path(f"/proc/{pid}/autogroup").read_text().split()[0]
+        # Empty for the processes of a session that init's own descends from (no setsid
+        # on the way, as in a CI runner's): they share init's default autogroup.
+        autogroup = (Path(f"/proc/{pid}/autogroup").read_text().split() or ["default"])[0]
     except OSError:  # a kernel without autogroups: its session stands for it
         autogroup = f"session {os.getsid(pid)}"
     return autogroup, os.getpriority(os.PRIO_PROCESS, pid), os.getpgid(pid) == pid
