@@ -27,8 +27,11 @@ log=build/test-part2.log
 say "part 2 of 2 (the other tests, one worker per core, nice 19) starts beside part 1; its output: $log, shown after part 1's"
 # (env --default-signal: a script's background command starts with SIGINT ignored; so that
 # Ctrl-C, which reaches the whole process group, stops part 2 as it stops part 1)
+# (--no-loadscope-reorder: modules in collection order, the long scenarios of
+# tests/integration first and the many short unit modules after them to fill the cores;
+# xdist's own order, most tests first, left the long ones for the end, one core idle)
 nice -n 19 env --default-signal=INT "$py" -m pytest -n auto --dist loadfile \
-  -m "not realtime" "$@" > "$log" 2>&1 &
+  --no-loadscope-reorder -m "not realtime" "$@" > "$log" 2>&1 &
 part2=$!
 trap 'wait "$part2"; cat "$log"; exit 130' INT
 say "part 1 of 2: the realtime tests, one after another"
