@@ -146,6 +146,38 @@ def test_node_scripts_spin_with_the_executor_asked_for(ros_env):
     assert "Traceback" not in bad.stderr
 
 
+def test_a_stopping_node_handles_what_it_had_received_and_its_timers_stop(
+        own_domain, ros_context):
+    """runner.drain_inputs, as a node script runs it once told to stop: every message
+    acknowledged to the node before, after the events executor let go of it, is handled
+    in order; its timers fire no more, so the drain ends with the queue."""
+    from rclpy.duration import Duration
+    from rclpy.node import Node
+    from std_msgs.msg import UInt32
+    from twokpi.nodes.qos import CHAIN_INPUT
+    from twokpi.nodes.runner import drain_inputs, make_executor
+
+    node, sender = Node("drained", context=ros_context), Node("sender", context=ros_context)
+    got, fired = [], []
+    sub = node.create_subscription(UInt32, "/drained", lambda m: got.append(m.data),
+                                   CHAIN_INPUT)
+    node.create_timer(0.001, lambda: fired.append(None))
+    pub = sender.create_publisher(UInt32, "/drained", CHAIN_INPUT)
+    executor = make_executor(ros_context)
+    executor.add_node(node)
+    while not (fired and pub.get_subscription_count() and sub.get_publisher_count()):
+        executor.spin_once(timeout_sec=0.05)
+    executor.remove_node(node)
+    executor.shutdown(timeout_sec=1.0)
+    for i in range(CHAIN_INPUT.depth):
+        pub.publish(UInt32(data=i))
+    assert pub.wait_for_all_acked(Duration(seconds=30))
+    before = len(fired)
+    drain_inputs([node], ros_context)
+    assert got == list(range(CHAIN_INPUT.depth))
+    assert len(fired) == before and all(t.is_canceled() for t in node.timers)
+
+
 def test_a_teardown_that_hangs_holding_the_gil_is_cut_by_its_limit():
     """limit_teardown ends a process stuck in native code with the GIL held (as rclpy's
     destroy_node once in some thousand stops), which no Python thread could: the exit

@@ -321,61 +321,72 @@ class Graph:
             probe.destroy_node()
         raise RuntimeError(f"graph not ready after {timeout:g} s: missing {', '.join(missing)}")
 
-    def _recorder_subscriptions(self, topic: str) -> int:
-        """The recorder's subscriptions of `topic`: one, or two of /clock (its node runs
-        on sim time), so that its TimeSource's alone does not count as recording."""
-        if not self.record:
-            return 0
-        return 2 if topic == "/clock" else 1
-
     def _stream_subscribers(self, probe) -> list[tuple[str, int]]:
         """(topic, subscriptions its writer must have matched) of the periodic outputs
-        (health.PERIODIC_OUTPUTS): the graph's own, and every other subscription the ROS
-        graph shows that can match the writer. Counting the graph's alone, a view's or a
-        test probe's match could stand in for the recorder's, still unmatched, and the
-        bag lost the first messages (seen on a starved machine)."""
+        (health.PERIODIC_OUTPUTS): every subscription the ROS graph shows that can match
+        the writer, a view's or a test probe's as well as the graph's own (which
+        `_missing` requires to be among them, each by its node). Counting only as many
+        as the graph's own, a probe's match stood in for the recorder's, still unmatched,
+        and the bag lost the first messages (seen on a starved machine)."""
         from rclpy.qos import QoSCompatibility, qos_check_compatible
         from twokpi.nodes.health import PERIODIC_OUTPUTS
 
         needs = []
-        for topic, _, subs in LINKS:
+        for topic, _, _ in LINKS:
             if topic not in PERIODIC_OUTPUTS:
                 continue
             writers = probe.get_publishers_info_by_topic(topic)
-            seen = sum(any(qos_check_compatible(w.qos_profile, r.qos_profile)[0]
-                           != QoSCompatibility.ERROR for w in writers)
-                       for r in probe.get_subscriptions_info_by_topic(topic))
-            needs.append((topic, max(subs + self._recorder_subscriptions(topic), seen)))
+            needs.append((topic, sum(
+                any(qos_check_compatible(w.qos_profile, r.qos_profile)[0]
+                    != QoSCompatibility.ERROR for w in writers)
+                for r in probe.get_subscriptions_info_by_topic(topic))))
         return needs
 
     def _missing(self, probe, client, names: set[str]) -> list[str]:
+        """What the graph view still lacks: a node, a link's publishers, its subscriptions
+        by the graph's own nodes, and the recorder's subscription of it. Each is counted
+        by its node's name, so that nobody else's subscription (a view's, a probe's)
+        stands in for one still missing."""
+        from rclpy.qos import ReliabilityPolicy
+        from twokpi.nodes.recorder import subscriptions_node
+
+        own = {n for _, n in NODES}
+        recorder = subscriptions_node(RECORDER[1])
         missing = [f"node {n}" for _, n in self.nodes() if n not in names]
         for topic, pubs, subs in LINKS:
             if probe.count_publishers(topic) < pubs:
                 missing.append(f"publisher of {topic}")
-            need = subs + self._recorder_subscriptions(topic)
-            if probe.count_subscribers(topic) < need:
+            readers = probe.get_subscriptions_info_by_topic(topic)
+            if sum(r.node_name in own for r in readers) < subs:
                 missing.append(f"subscribers of {topic}")
+            # The recorder's own subscription, reliable as every link's publisher: on
+            # sim time it also follows /clock best-effort, and that one records nothing.
+            if self.record and not any(
+                    r.node_name == recorder
+                    and r.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                    for r in readers):
+                missing.append(f"the recorder's subscription of {topic}")
         if not client.service_is_ready():
             missing.append("service /plan")
         return missing
 
-    def stop(self, timeout: float = 20.0, drain: float = 0.5) -> dict[str, int]:
-        """Stop the nodes upstream first, the recorder last; return the exit codes.
+    def stop(self, timeout: float = 20.0) -> dict[str, int]:
+        """Stop the processes upstream first, the recorder last; return the exit codes.
 
-        The simulator stops first; `drain` seconds after it exited (time for the nodes
-        downstream to answer its last measurements) the controllers and planner stop,
-        and once they have exited the recorder, so that the bag holds the graph's last
-        messages: a node exits only after its reliable subscribers, the recorder among
-        them, acknowledged its last messages (nodes/runner.flush_publishers), and the
-        recorder takes what has arrived before it closes the bag. A process still
-        running `timeout` seconds after its SIGINT is killed.
+        The simulator's process gets SIGINT first, the derivator's once it has exited,
+        then the others together, then the recorder: a node exits only after it has
+        handled the messages it had received (nodes/runner.drain_inputs) and its reliable
+        subscribers, the next nodes and the recorder among them, acknowledged its last
+        messages (nodes/runner.flush_publishers). So the simulator's last measurements
+        are answered, and the bag holds the graph's last messages, however slowly a
+        starved node gets to them. A process still running `timeout` seconds after its
+        SIGINT is killed.
         """
-        first = self.process_of("sim")
-        groups = ([first], [n for n in self.procs if n not in (first, "recorder")],
-                  ["recorder"])
+        first = [self.process_of("sim")]
+        second = [n for n in (self.process_of("derivator"),) if n not in first]
+        rest = [n for n in self.procs if n not in first + second + ["recorder"]]
         codes = {}
-        for i, group in enumerate(groups):
+        for group in (first, second, rest, ["recorder"]):
             group = [n for n in group if n in self.procs]
             for name in group:
                 if self.procs[name].poll() is None:
@@ -392,8 +403,6 @@ class Graph:
                     print(f"twokpi-graph: {name}: rcl's teardown of the node hung after its "
                           f"work was done; it ended itself after {TEARDOWN_LIMIT:g} s "
                           "(docs/faults.md)", file=sys.stderr, flush=True)
-            if i == 0 and group:
-                time.sleep(drain)
         return codes
 
     def __enter__(self):

@@ -52,6 +52,11 @@ def default_bag_name() -> str:
     return time.strftime("twokpi_%Y_%m_%d-%H_%M_%S")
 
 
+def subscriptions_node(node_name: str) -> str:
+    """The name of the inner node that holds a recorder's subscriptions (`Recorder`)."""
+    return f"{node_name}_subscriptions"
+
+
 def is_hidden(topic: str) -> bool:
     return any(part.startswith("_") for part in topic.split("/"))
 
@@ -108,7 +113,7 @@ class Recorder(Node):
                                  chunk_size=p["chunk_size"])
         self.bag_dir = self._writer.bag_dir
         self._lock = threading.Lock()
-        self._inner = Node(f"{node_name}_subscriptions", context=self.context,
+        self._inner = Node(subscriptions_node(node_name), context=self.context,
                            start_parameter_services=False, enable_rosout=False)
         self._takers: dict[str, Taker] = {}
         self._clock_takers: list[Taker] = []  # taken last: see `poll`

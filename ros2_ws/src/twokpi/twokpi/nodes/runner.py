@@ -3,7 +3,8 @@
 A node script is `twokpi-<name> [--params-file FILE] [--ros-args ...]`. The graph's
 parameters YAML (twokpi_bringup/config/twokpi.yaml) is loaded first, so that
 `--ros-args -p name:=value` given by the user overrides it, as with `ros2 run`.
-SIGINT and SIGTERM shut the node down cleanly, between callbacks (its `close()` runs).
+SIGINT and SIGTERM shut the node down cleanly, between callbacks, once it has handled
+the messages it had received (`drain_inputs`); its `close()` runs.
 A node whose name is already on the graph (a second simulator started by hand on a
 running graph) says so and exits 2 before it publishes anything (nodes/presence.py:
 its name's lock, and discovery where the locks cannot answer); a node a graph script
@@ -24,7 +25,7 @@ from pathlib import Path
 
 import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ShutdownException, SingleThreadedExecutor, TimeoutException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -151,6 +152,7 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
     nodes: list[Node] = []
     executor = None
     name_lock = None
+    stopped = False
     try:
         try:
             priority = fifo_priority(os.environ.get(FIFO_ENV))
@@ -179,6 +181,7 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
                 raise ConfigError(f"{FIFO_ENV}={priority}: {err}") from None
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
+        stopped = True
     except ConfigError as err:
         print(f"{rclpy_args[0]}: {err}", file=sys.stderr)
         return 2
@@ -193,6 +196,8 @@ def spin_nodes(makers: Sequence[Callable[[rclpy.context.Context], Node]],
             for node in nodes:
                 executor.remove_node(node)
             executor.shutdown(timeout_sec=1.0)
+            if stopped:
+                drain_inputs(nodes, context)
         for node in nodes:
             close = getattr(node, "close", None)
             if close:
@@ -234,6 +239,9 @@ STOP_DUMP_AFTER = 5.0
 TEARDOWN_LIMIT = 6.0
 TEARDOWN_CUT = -signal.SIGALRM
 
+#: Wall s a stopping node spends at most on the messages it had received (drain_inputs).
+DRAIN_LIMIT = 2.0
+
 #: Executor of every node script, by the TWOKPI_EXECUTOR environment variable.
 EXECUTORS = ("events", "single")
 
@@ -251,6 +259,48 @@ def make_executor(context: rclpy.context.Context):
     if choice == "events":
         return EventsExecutor(context=context)
     return SingleThreadedExecutor(context=context)
+
+
+def drain_inputs(nodes: Sequence[Node], context: rclpy.context.Context,
+                 limit: float = DRAIN_LIMIT) -> None:
+    """Run the callbacks of every message the nodes have received and not yet handled,
+    once told to stop, for `limit` wall seconds at most; their timers no longer fire.
+
+    A graph stops its nodes upstream first: when the simulator has exited, its last
+    measurements are in the derivator's queue (acknowledged, not yet handled), and what
+    the derivator makes of them must still reach the nodes and the recorder downstream.
+    Handling the queue before exiting makes that an order of exits, not a wait that a
+    starved node outlasts (a bag without the graph's last /joint_states, on a machine
+    with a core busy and the graph at nice 19).
+    """
+    for node in nodes:
+        for timer in node.timers:
+            timer.cancel()
+    executor = SingleThreadedExecutor(context=context)
+    for node in nodes:
+        executor.add_node(node)
+    deadline = time.monotonic() + limit
+    batch_ended = False
+    try:
+        while time.monotonic() < deadline:
+            try:
+                handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0.0)
+            except TimeoutException:
+                # Raised at the end of each wait's batch too: only a fresh wait that
+                # finds nothing means that nothing is left.
+                if batch_ended:
+                    return
+                batch_ended = True
+                continue
+            except ShutdownException:
+                return
+            batch_ended = False
+            handler()
+            handler.result()  # a callback's exception, as spin_once raises it
+    finally:
+        for node in nodes:
+            executor.remove_node(node)
+        executor.shutdown(timeout_sec=1.0)
 
 
 def flush_publishers(node: Node, timeout: float = 1.0) -> None:
